@@ -42,7 +42,9 @@ pub enum ModelError {
         reason: String,
     },
     /// A joint on the chain is of a type this crate does not handle (prismatic, floating, planar, …).
-    #[error("joint `{joint}` is of unsupported type {kind} (only revolute, continuous and fixed joints may be on the chain)")]
+    #[error(
+        "joint `{joint}` is of unsupported type {kind} (only revolute, continuous and fixed joints may be on the chain)"
+    )]
     UnsupportedJoint {
         /// Joint name.
         joint: String,

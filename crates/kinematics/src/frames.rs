@@ -16,7 +16,9 @@ pub struct LinkFrames {
 impl LinkFrames {
     /// A buffer sized for `chain`, holding identity poses.
     pub fn new(chain: &Chain) -> Self {
-        LinkFrames { frames: vec![IsometryMatrix3::identity(); chain.segment_count()] }
+        LinkFrames {
+            frames: vec![IsometryMatrix3::identity(); chain.segment_count()],
+        }
     }
 
     /// Poses in the order of [`Chain::link_names`].
@@ -26,7 +28,9 @@ impl LinkFrames {
 
     /// Pose of the tip (flange) link.
     pub fn flange(&self) -> &IsometryMatrix3<f64> {
-        self.frames.last().expect("a chain has at least one segment")
+        self.frames
+            .last()
+            .expect("a chain has at least one segment")
     }
 
     /// Number of frames.
@@ -44,7 +48,10 @@ impl Chain {
     /// Checks that `q` has one finite value per movable joint.
     pub fn check_joints(&self, q: &[f64]) -> Result<(), KinematicsError> {
         if q.len() != self.dof() {
-            return Err(KinematicsError::DofMismatch { expected: self.dof(), got: q.len() });
+            return Err(KinematicsError::DofMismatch {
+                expected: self.dof(),
+                got: q.len(),
+            });
         }
         match q.iter().position(|v| !v.is_finite()) {
             Some(index) => Err(KinematicsError::NonFinite { index }),

@@ -13,7 +13,7 @@
 //! previous vector (the first update, after [`GroupVectors::reset`], or after the group could
 //! not move) the in-group component of largest magnitude is made positive.
 
-use crate::eigen::symmetric_eigen;
+use crate::eigen::{sym3_eigenvalues, sym3_eigenvector, symmetric_eigen};
 use crate::error::GroupError;
 use crate::jacobian::JointVector;
 use crate::model::MAX_DOF;
@@ -78,9 +78,16 @@ impl JointGroups {
             return Err(GroupError::NoNullSpace { dof });
         }
         if groups.len() > MAX_GROUPS {
-            return Err(GroupError::TooMany { count: groups.len(), max: MAX_GROUPS });
+            return Err(GroupError::TooMany {
+                count: groups.len(),
+                max: MAX_GROUPS,
+            });
         }
-        let mut out = JointGroups { groups: [JointGroup::default(); MAX_GROUPS], count: groups.len(), dof };
+        let mut out = JointGroups {
+            groups: [JointGroup::default(); MAX_GROUPS],
+            count: groups.len(),
+            dof,
+        };
         for (g, joints) in groups.iter().enumerate() {
             if joints.is_empty() {
                 return Err(GroupError::Empty { group: g });
@@ -88,7 +95,11 @@ impl JointGroups {
             let mut sorted = [0u8; MAX_DOF];
             for (k, &index) in joints.iter().enumerate() {
                 if index >= dof {
-                    return Err(GroupError::JointOutOfRange { group: g, index, dof });
+                    return Err(GroupError::JointOutOfRange {
+                        group: g,
+                        index,
+                        dof,
+                    });
                 }
                 if joints[..k].contains(&index) {
                     return Err(GroupError::Duplicate { group: g, index });
@@ -96,7 +107,10 @@ impl JointGroups {
                 sorted[k] = index as u8;
             }
             sorted[..joints.len()].sort_unstable();
-            out.groups[g] = JointGroup { joints: sorted, len: joints.len() as u8 };
+            out.groups[g] = JointGroup {
+                joints: sorted,
+                len: joints.len() as u8,
+            };
         }
         Ok(out)
     }
@@ -152,6 +166,54 @@ impl GroupVector {
     };
 }
 
+/// Largest eigenvalue and its unit eigenvector of the block `p[index, index]`, in a storage size
+/// that fits the group (the thesis' groups have one to three joints).
+fn top_eigenvector(p: &SMatrix<f64, MAX_DOF, MAX_DOF>, index: &[usize]) -> (f64, [f64; MAX_DOF]) {
+    fn solve<const M: usize>(
+        p: &SMatrix<f64, MAX_DOF, MAX_DOF>,
+        index: &[usize],
+    ) -> (f64, [f64; MAX_DOF]) {
+        let mut block = SMatrix::<f64, M, M>::zeros();
+        for (a, &ja) in index.iter().enumerate() {
+            for (b, &jb) in index.iter().enumerate() {
+                block[(a, b)] = p[(ja, jb)];
+            }
+        }
+        let (mu, u) = symmetric_eigen(&block, index.len());
+        let mut out = [0.0; MAX_DOF];
+        for (a, o) in out.iter_mut().enumerate().take(index.len()) {
+            *o = u[(a, 0)];
+        }
+        (mu[0], out)
+    }
+    match index.len() {
+        1 => {
+            let mut out = [0.0; MAX_DOF];
+            out[0] = 1.0;
+            (p[(index[0], index[0])], out)
+        }
+        2 | 3 => {
+            // Closed form when the top eigenvalue is simple (the usual case), Jacobi otherwise.
+            let mut block = nalgebra::Matrix3::zeros();
+            for (a, &ja) in index.iter().enumerate() {
+                for (b, &jb) in index.iter().enumerate() {
+                    block[(a, b)] = p[(ja, jb)];
+                }
+            }
+            let mu = sym3_eigenvalues(&block)[0];
+            match sym3_eigenvector(&block, mu) {
+                Some(u) => {
+                    let mut out = [0.0; MAX_DOF];
+                    out[..3].copy_from_slice(u.as_slice());
+                    (mu, out)
+                }
+                None => solve::<3>(p, index),
+            }
+        }
+        _ => solve::<MAX_DOF>(p, index),
+    }
+}
+
 /// The vectors of every group of a [`JointGroups`], tracked along a motion for a stable sign.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GroupVectors {
@@ -162,7 +224,10 @@ pub struct GroupVectors {
 impl GroupVectors {
     /// Vectors for `groups`, none computed yet.
     pub fn new(groups: &JointGroups) -> Self {
-        GroupVectors { vectors: [GroupVector::NONE; MAX_GROUPS], count: groups.len() }
+        GroupVectors {
+            vectors: [GroupVector::NONE; MAX_GROUPS],
+            count: groups.len(),
+        }
     }
 
     /// Forgets the previous vectors, so the next update uses the initial sign rule.
@@ -177,24 +242,19 @@ impl GroupVectors {
         let p = null.projector();
         for (g, group) in groups.iter().enumerate() {
             let previous = self.vectors[g];
-            // In-group block of the projector.
-            let mut block = SMatrix::<f64, MAX_DOF, MAX_DOF>::zeros();
             let mut index = [0usize; MAX_DOF];
             for (a, ja) in group.joints().enumerate() {
                 index[a] = ja;
-                for (b, jb) in group.joints().enumerate() {
-                    block[(a, b)] = p[(ja, jb)];
-                }
             }
             let size = group.len();
-            let (mu, u) = symmetric_eigen(&block, size);
-            if mu[0] < MIN_GROUP_SHARE || n <= 3 {
+            let (mu, u) = top_eigenvector(p, &index[..size]);
+            if mu < MIN_GROUP_SHARE || n <= 3 {
                 self.vectors[g] = GroupVector::NONE;
                 continue;
             }
             let mut v = JointVector::zeros();
             for a in 0..size {
-                let w = u[(a, 0)];
+                let w = u[a];
                 for r in 0..n {
                     v[r] += p[(r, index[a])] * w;
                 }
@@ -221,7 +281,11 @@ impl GroupVectors {
                     out2 += v[r] * v[r];
                 }
             }
-            self.vectors[g] = GroupVector { vector: v, residual: out2.sqrt(), available: true };
+            self.vectors[g] = GroupVector {
+                vector: v,
+                residual: out2.sqrt(),
+                available: true,
+            };
         }
     }
 

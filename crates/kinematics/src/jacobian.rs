@@ -30,7 +30,10 @@ pub type PositionJacobian = JacobianMatrix<3>;
 impl<const R: usize> JacobianMatrix<R> {
     /// An all-zero Jacobian for `dof` joints.
     pub fn zeros(dof: usize) -> Self {
-        JacobianMatrix { m: SMatrix::zeros(), dof: dof.min(MAX_DOF) }
+        JacobianMatrix {
+            m: SMatrix::zeros(),
+            dof: dof.min(MAX_DOF),
+        }
     }
 
     /// Number of columns (movable joints).
@@ -57,14 +60,23 @@ impl<const R: usize> JacobianMatrix<R> {
 impl Jacobian {
     /// The position (linear) rows.
     pub fn position(&self) -> PositionJacobian {
-        JacobianMatrix { m: self.m.fixed_rows::<3>(0).into_owned(), dof: self.dof }
+        JacobianMatrix {
+            m: self.m.fixed_rows::<3>(0).into_owned(),
+            dof: self.dof,
+        }
     }
 }
 
 impl Jacobian {
     /// Column `k` of a revolute joint with world axis `z` through point `p`, for a flange at `p_ee`.
     #[inline]
-    fn set_joint_column(&mut self, k: usize, z: &Vector3<f64>, p: &Vector3<f64>, p_ee: &Vector3<f64>) {
+    fn set_joint_column(
+        &mut self,
+        k: usize,
+        z: &Vector3<f64>,
+        p: &Vector3<f64>,
+        p_ee: &Vector3<f64>,
+    ) {
         let v = z.cross(&(p_ee - p));
         let mut col = self.m.column_mut(k);
         col.fixed_rows_mut::<3>(0).copy_from(&v);

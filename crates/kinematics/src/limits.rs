@@ -32,7 +32,10 @@ impl JointLimits {
         kind: JointKind,
         l: &urdf_rs::JointLimit,
     ) -> Result<Self, ModelError> {
-        let invalid = |reason: String| ModelError::InvalidLimits { joint: joint.to_owned(), reason };
+        let invalid = |reason: String| ModelError::InvalidLimits {
+            joint: joint.to_owned(),
+            reason,
+        };
         if l.lower == 0.0 && l.upper == 0.0 && l.velocity == 0.0 && l.effort == 0.0 {
             return Err(ModelError::MissingLimits {
                 joint: joint.to_owned(),
@@ -46,7 +49,10 @@ impl JointLimits {
             });
         }
         if !(l.effort.is_finite() && l.effort >= 0.0) {
-            return Err(invalid(format!("effort {} must be finite and non-negative", l.effort)));
+            return Err(invalid(format!(
+                "effort {} must be finite and non-negative",
+                l.effort
+            )));
         }
         let (lower, upper) = match kind {
             JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
@@ -58,12 +64,20 @@ impl JointLimits {
                     });
                 }
                 if l.lower >= l.upper {
-                    return Err(invalid(format!("lower {} is not below upper {}", l.lower, l.upper)));
+                    return Err(invalid(format!(
+                        "lower {} is not below upper {}",
+                        l.lower, l.upper
+                    )));
                 }
                 (l.lower, l.upper)
             }
         };
-        Ok(JointLimits { lower, upper, velocity: l.velocity, effort: l.effort })
+        Ok(JointLimits {
+            lower,
+            upper,
+            velocity: l.velocity,
+            effort: l.effort,
+        })
     }
 
     /// Whether the joint has finite position limits.

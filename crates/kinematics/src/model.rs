@@ -172,10 +172,13 @@ impl Chain {
     /// continuous or fixed; revolute joints need finite `lower < upper` and a positive velocity
     /// limit, continuous joints a positive velocity limit.
     pub fn from_urdf_str(urdf: &str, base: &str, tip: &str) -> Result<Self, ModelError> {
-        let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Parse(e.to_string()))?;
+        let robot =
+            urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Parse(e.to_string()))?;
         for link in [base, tip] {
             if !robot.links.iter().any(|l| l.name == link) {
-                return Err(ModelError::UnknownLink { link: link.to_owned() });
+                return Err(ModelError::UnknownLink {
+                    link: link.to_owned(),
+                });
             }
         }
         // Walk from the tip towards the base through each link's parent joint.
@@ -205,10 +208,13 @@ impl Chain {
             let xyz = j.origin.xyz.0;
             let rpy = j.origin.rpy.0;
             if xyz.iter().chain(rpy.iter()).any(|v| !v.is_finite()) {
-                return Err(ModelError::InvalidOrigin { joint: j.name.clone() });
+                return Err(ModelError::InvalidOrigin {
+                    joint: j.name.clone(),
+                });
             }
             let rotation = Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]);
-            let origin = IsometryMatrix3::from_parts(Translation3::new(xyz[0], xyz[1], xyz[2]), rotation);
+            let origin =
+                IsometryMatrix3::from_parts(Translation3::new(xyz[0], xyz[1], xyz[2]), rotation);
             let origin_is_translation = rpy == [0.0; 3];
             let axis = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
@@ -216,7 +222,10 @@ impl Chain {
                     let a = j.axis.xyz.0;
                     let v = Vector3::new(a[0], a[1], a[2]);
                     if !v.iter().all(|x| x.is_finite()) || v.norm() < 1e-9 {
-                        return Err(ModelError::InvalidAxis { joint: j.name.clone(), axis: a });
+                        return Err(ModelError::InvalidAxis {
+                            joint: j.name.clone(),
+                            axis: a,
+                        });
                     }
                     let kind = if j.joint_type == urdf_rs::JointType::Revolute {
                         JointKind::Revolute
@@ -251,10 +260,16 @@ impl Chain {
             });
         }
         if joints.is_empty() {
-            return Err(ModelError::NoJoints { base: base.to_owned(), tip: tip.to_owned() });
+            return Err(ModelError::NoJoints {
+                base: base.to_owned(),
+                tip: tip.to_owned(),
+            });
         }
         if joints.len() > MAX_DOF {
-            return Err(ModelError::TooManyJoints { dof: joints.len(), max: MAX_DOF });
+            return Err(ModelError::TooManyJoints {
+                dof: joints.len(),
+                max: MAX_DOF,
+            });
         }
         Ok(Chain {
             robot_name: robot.name.clone(),

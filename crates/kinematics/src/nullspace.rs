@@ -91,7 +91,16 @@ impl NullSpace {
             }
             out.basis.set_column(c, &x);
         }
-        out.projector = out.basis * out.basis.transpose();
+        for r in 0..n {
+            for c in 0..=r {
+                let mut v = 0.0;
+                for k in 0..dim {
+                    v += out.basis[(r, k)] * out.basis[(c, k)];
+                }
+                out.projector[(r, c)] = v;
+                out.projector[(c, r)] = v;
+            }
+        }
         out
     }
 

@@ -52,7 +52,9 @@ impl KinematicsState {
             group_vectors: GroupVectors::new(&groups),
             groups,
         };
-        state.update(chain, &vec![0.0; chain.dof()]).expect("zero configuration is valid");
+        state
+            .update(chain, &vec![0.0; chain.dof()])
+            .expect("zero configuration is valid");
         state.group_vectors.reset();
         state
     }

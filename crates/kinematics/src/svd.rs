@@ -1,21 +1,23 @@
 //! Singular values and (damped) pseudo-inverses of a Jacobian.
 //!
-//! The decomposition is the eigen-decomposition of the small square matrix `J·Jᵀ = U·Σ²·Uᵀ`
-//! (6 × 6 or 3 × 3 whatever the number of joints), so every size is fixed and nothing allocates.
-//! With it, `J⁺ = Jᵀ·U·Σ⁻²·Uᵀ = V·Σ⁻¹·Uᵀ`. Singular values are resolved to about
-//! `√ε · σ_max ≈ 1.5e-8 · σ_max`, far below any threshold a controller uses.
+//! Everything works on the small square Gram matrix `J·Jᵀ = U·Σ²·Uᵀ` (6 × 6 or 3 × 3 whatever
+//! the number of joints), so every size is fixed and nothing allocates. Singular values are the
+//! square roots of its eigenvalues (tridiagonal QL), resolved to about `√ε·σ_max ≈ 1.5e-8·σ_max`,
+//! far below any threshold a controller uses. Inverses are `Jᵀ·(J·Jᵀ + λ²I)⁻¹` by Cholesky when
+//! the matrix is well conditioned, and `Jᵀ·U·Σ⁺²·Uᵀ = V·Σ⁺·Uᵀ` with truncated singular values
+//! (Jacobi eigenvectors) when it is not.
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::eigen::symmetric_eigen;
+use crate::eigen::{cholesky_inverse, sym3_eigenvalues, symmetric_eigen, symmetric_eigenvalues};
 use crate::jacobian::{JacobianMatrix, JointVector};
 use crate::model::MAX_DOF;
 
-/// Singular values and left singular vectors of an `R × n` Jacobian.
+/// Singular values of an `R × n` Jacobian, with its Gram matrix `J·Jᵀ` kept for inverses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decomposition<const R: usize> {
     sigma: SVector<f64, R>,
-    u: SMatrix<f64, R, R>,
+    gram: SMatrix<f64, R, R>,
     rank_dim: usize,
 }
 
@@ -31,7 +33,10 @@ pub struct Damping {
 
 impl Default for Damping {
     fn default() -> Self {
-        Damping { threshold: 0.05, lambda_max: 0.05 }
+        Damping {
+            threshold: 0.05,
+            lambda_max: 0.05,
+        }
     }
 }
 
@@ -69,7 +74,16 @@ impl<const R: usize> PseudoInverse<R> {
     }
 
     /// The `n × R` matrix as a view.
-    pub fn matrix(&self) -> nalgebra::MatrixView<'_, f64, nalgebra::Dyn, nalgebra::Const<R>, nalgebra::U1, nalgebra::Const<MAX_DOF>> {
+    pub fn matrix(
+        &self,
+    ) -> nalgebra::MatrixView<
+        '_,
+        f64,
+        nalgebra::Dyn,
+        nalgebra::Const<R>,
+        nalgebra::U1,
+        nalgebra::Const<MAX_DOF>,
+    > {
         self.m.rows(0, self.dof)
     }
 
@@ -90,12 +104,21 @@ impl<const R: usize> PseudoInverse<R> {
 }
 
 impl<const R: usize> JacobianMatrix<R> {
-    /// Decomposes `J·Jᵀ` into singular values (descending) and left singular vectors.
+    /// Singular values (descending) through the eigenvalues of `J·Jᵀ`.
     pub fn decompose(&self) -> Decomposition<R> {
-        let jjt = self.m * self.m.transpose();
-        let (lambda, u) = symmetric_eigen(&jjt, R);
+        let gram = self.m * self.m.transpose();
+        let lambda = if R == 3 {
+            let l3 = sym3_eigenvalues(&gram.fixed_view::<3, 3>(0, 0).into_owned());
+            SVector::<f64, R>::from_fn(|i, _| l3[i])
+        } else {
+            symmetric_eigenvalues(&gram, R)
+        };
         let sigma = lambda.map(|l| l.max(0.0).sqrt());
-        Decomposition { sigma, u, rank_dim: R.min(self.dof) }
+        Decomposition {
+            sigma,
+            gram,
+            rank_dim: R.min(self.dof),
+        }
     }
 }
 
@@ -105,9 +128,15 @@ impl<const R: usize> Decomposition<R> {
         &self.sigma
     }
 
-    /// Left singular vectors as columns, in the order of [`Decomposition::singular_values`].
-    pub fn left_vectors(&self) -> &SMatrix<f64, R, R> {
-        &self.u
+    /// Left singular vectors as columns, in the order of [`Decomposition::singular_values`]
+    /// (computed on demand by Jacobi; not needed for the inverses of a well-conditioned matrix).
+    pub fn left_vectors(&self) -> SMatrix<f64, R, R> {
+        symmetric_eigen(&self.gram, R).1
+    }
+
+    /// The Gram matrix `J·Jᵀ`.
+    pub fn gram(&self) -> &SMatrix<f64, R, R> {
+        &self.gram
     }
 
     /// The largest singular value.
@@ -131,7 +160,11 @@ impl<const R: usize> Decomposition<R> {
     /// `σ_max / σ_min` (+∞ at a singularity).
     pub fn condition_number(&self) -> f64 {
         let s = self.sigma_min();
-        if s > 0.0 { self.sigma_max() / s } else { f64::INFINITY }
+        if s > 0.0 {
+            self.sigma_max() / s
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// Rank tolerance as numpy's `pinv`: `max(R, n) · ε · σ_max`, floored at √ε·σ_max since the
@@ -145,25 +178,61 @@ impl<const R: usize> Decomposition<R> {
     /// values below [`Decomposition::rank_tolerance`].
     pub fn pseudo_inverse(&self, j: &JacobianMatrix<R>) -> PseudoInverse<R> {
         let tol = self.rank_tolerance(j.dof);
+        // Full rank and not too badly conditioned: the normal equations are accurate.
+        if self.rank_dim == R && self.sigma_min() > 1e-4 * self.sigma_max() {
+            if let Some(inv) = cholesky_inverse(&self.gram, R) {
+                return PseudoInverse {
+                    m: j.m.transpose() * inv,
+                    dof: j.dof,
+                    lambda_squared: 0.0,
+                };
+            }
+        }
         self.inverse_with(j, 0.0, |s| if s > tol { 1.0 / (s * s) } else { 0.0 })
     }
 
     /// The damped least-squares inverse `Jᵀ(J·Jᵀ + λ²I)⁻¹` with λ from `damping` and this
     /// decomposition's σ_min.
-    pub fn damped_pseudo_inverse(&self, j: &JacobianMatrix<R>, damping: &Damping) -> PseudoInverse<R> {
+    pub fn damped_pseudo_inverse(
+        &self,
+        j: &JacobianMatrix<R>,
+        damping: &Damping,
+    ) -> PseudoInverse<R> {
         let l2 = damping.lambda_squared(self.sigma_min());
         if l2 == 0.0 {
             return self.pseudo_inverse(j);
         }
-        self.inverse_with(j, l2, |s| 1.0 / (s * s + l2))
+        let mut damped = self.gram;
+        for i in 0..R {
+            damped[(i, i)] += l2;
+        }
+        match cholesky_inverse(&damped, R) {
+            Some(inv) => PseudoInverse {
+                m: j.m.transpose() * inv,
+                dof: j.dof,
+                lambda_squared: l2,
+            },
+            None => self.inverse_with(j, l2, |s| 1.0 / (s * s + l2)),
+        }
     }
 
-    fn inverse_with(&self, j: &JacobianMatrix<R>, l2: f64, weight: impl Fn(f64) -> f64) -> PseudoInverse<R> {
+    fn inverse_with(
+        &self,
+        j: &JacobianMatrix<R>,
+        l2: f64,
+        weight: impl Fn(f64) -> f64,
+    ) -> PseudoInverse<R> {
+        // Eigenvectors of the Gram matrix, with σ taken from the same decomposition.
+        let (lambda, u) = symmetric_eigen(&self.gram, R);
         let mut w = SVector::<f64, R>::zeros();
         for i in 0..R {
-            w[i] = weight(self.sigma[i]);
+            w[i] = weight(lambda[i].max(0.0).sqrt());
         }
-        let middle = self.u * SMatrix::<f64, R, R>::from_diagonal(&w) * self.u.transpose();
-        PseudoInverse { m: j.m.transpose() * middle, dof: j.dof, lambda_squared: l2 }
+        let middle = u * SMatrix::<f64, R, R>::from_diagonal(&w) * u.transpose();
+        PseudoInverse {
+            m: j.m.transpose() * middle,
+            dof: j.dof,
+            lambda_squared: l2,
+        }
     }
 }

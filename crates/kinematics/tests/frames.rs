@@ -1,4 +1,5 @@
 //! Forward kinematics against known poses and an independent DH implementation.
+#![allow(clippy::needless_range_loop)] // index-heavy numerical checks read best with indices
 
 mod common;
 
@@ -30,7 +31,9 @@ fn shoulder_elbow_wrist_heights_at_zero_pose() {
 #[test]
 fn elbow_bend_moves_flange_the_right_way() {
     // A4 turns about −y: a positive A4 tips the forearm towards −x.
-    let flange = Chain::iiwa7().flange_pose(&[0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0]).unwrap();
+    let flange = Chain::iiwa7()
+        .flange_pose(&[0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0])
+        .unwrap();
     assert!((flange.translation.vector - Vector3::new(-0.526, 0.0, 0.74)).norm() < 1e-12);
 }
 
@@ -39,13 +42,22 @@ fn wrong_length_and_nan_are_refused() {
     let chain = Chain::iiwa7();
     assert_eq!(
         chain.flange_pose(&[0.0; 6]).unwrap_err(),
-        KinematicsError::DofMismatch { expected: 7, got: 6 }
+        KinematicsError::DofMismatch {
+            expected: 7,
+            got: 6
+        }
     );
     let mut q = [0.0; 7];
     q[4] = f64::NAN;
-    assert_eq!(chain.flange_pose(&q).unwrap_err(), KinematicsError::NonFinite { index: 4 });
+    assert_eq!(
+        chain.flange_pose(&q).unwrap_err(),
+        KinematicsError::NonFinite { index: 4 }
+    );
     q[4] = f64::INFINITY;
-    assert_eq!(chain.jacobian(&q).unwrap_err(), KinematicsError::NonFinite { index: 4 });
+    assert_eq!(
+        chain.jacobian(&q).unwrap_err(),
+        KinematicsError::NonFinite { index: 4 }
+    );
 }
 
 proptest! {

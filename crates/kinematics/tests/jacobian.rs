@@ -1,4 +1,5 @@
 //! The geometric Jacobian against finite differences of forward kinematics.
+#![allow(clippy::needless_range_loop)] // index-heavy numerical checks read best with indices
 
 mod common;
 
@@ -19,7 +20,11 @@ fn finite_difference_column(chain: &Chain, q: &[f64], k: usize, h: f64) -> [f64;
     let v = (a.translation.vector - b.translation.vector) / (2.0 * h);
     let r0 = chain.flange_pose(q).unwrap().rotation;
     let s = (a.rotation.matrix() - b.rotation.matrix()) * r0.matrix().transpose() / (2.0 * h);
-    let w = Vector3::new(s[(2, 1)] - s[(1, 2)], s[(0, 2)] - s[(2, 0)], s[(1, 0)] - s[(0, 1)]) / 2.0;
+    let w = Vector3::new(
+        s[(2, 1)] - s[(1, 2)],
+        s[(0, 2)] - s[(2, 0)],
+        s[(1, 0)] - s[(0, 1)],
+    ) / 2.0;
     [v.x, v.y, v.z, w.x, w.y, w.z]
 }
 
@@ -29,7 +34,11 @@ fn assert_matches_finite_differences(chain: &Chain, q: &[f64]) -> Result<(), Tes
         let fd = finite_difference_column(chain, q, k, 1e-5);
         for r in 0..6 {
             let analytic = j.matrix()[(r, k)];
-            prop_assert!((analytic - fd[r]).abs() < 1e-7, "J[{r},{k}] = {analytic}, fd = {}", fd[r]);
+            prop_assert!(
+                (analytic - fd[r]).abs() < 1e-7,
+                "J[{r},{k}] = {analytic}, fd = {}",
+                fd[r]
+            );
         }
     }
     Ok(())

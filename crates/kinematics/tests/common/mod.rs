@@ -7,7 +7,9 @@ use std::path::PathBuf;
 
 /// A broken or unusual URDF from the repository's `tests/urdf/` folder.
 pub fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/urdf").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/urdf")
+        .join(name)
 }
 
 /// Random iiwa configurations strictly inside the joint limits.
@@ -31,7 +33,9 @@ pub fn iiwa_config() -> impl Strategy<Value = [f64; 7]> {
 pub fn dh_flange_position(q: &[f64; 7]) -> nalgebra::Vector3<f64> {
     use std::f64::consts::FRAC_PI_2;
     let d = [0.34, 0.0, 0.40, 0.0, 0.40, 0.0, 0.126];
-    let alpha = [-FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, 0.0];
+    let alpha = [
+        -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, 0.0,
+    ];
     let sign = [1.0; 7];
     let mut t = nalgebra::Matrix4::<f64>::identity();
     for i in 0..7 {
