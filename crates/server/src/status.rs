@@ -1,0 +1,90 @@
+//! Status codes a control cycle reports: why input was refused or why the arm stopped.
+
+/// Why the last control cycle did (or did not) move the arm. `Ok` is the only code under which
+/// the operator's command was executed unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u16)]
+#[non_exhaustive]
+pub enum StatusCode {
+    /// Input accepted, command executed.
+    Ok = 0,
+    /// No operator input has been received yet: holding.
+    NoInput = 1,
+    /// No new input for longer than the timeout: holding.
+    InputTimeout = 2,
+    /// A number in the input is NaN or infinite: refused, holding.
+    InputNonFinite = 3,
+    /// A hand orientation is not a unit quaternion (beyond the tolerance): refused, holding.
+    InputBadQuaternion = 4,
+    /// A trigger or grip value is outside 0..1: refused, holding.
+    InputTriggerOutOfRange = 5,
+    /// The selected joint group does not exist: refused, holding.
+    InputUnknownGroup = 6,
+    /// The sequence number went backwards: refused, holding.
+    InputStaleSequence = 7,
+    /// The left clutch is pressed but no joint group is selected: holding.
+    NoGroupSelected = 8,
+    /// The step would have moved a joint past its limit: the arm stopped at the limit.
+    HaltJointLimit = 20,
+    /// The step would have entered a singularity (σ_min below the threshold): not executed.
+    HaltSingularity = 21,
+    /// The measured joint state has the wrong size or a non-finite value: holding.
+    MeasuredStateInvalid = 30,
+    /// The cycle period is not finite and positive (or longer than 1 s): holding.
+    InvalidPeriod = 31,
+    /// The backend reports a collision: holding.
+    Collision = 32,
+}
+
+impl StatusCode {
+    /// The snake-case name used on the wire, in logs and in Python (`"ok"`, `"input_timeout"`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StatusCode::Ok => "ok",
+            StatusCode::NoInput => "no_input",
+            StatusCode::InputTimeout => "input_timeout",
+            StatusCode::InputNonFinite => "input_non_finite",
+            StatusCode::InputBadQuaternion => "input_bad_quaternion",
+            StatusCode::InputTriggerOutOfRange => "input_trigger_out_of_range",
+            StatusCode::InputUnknownGroup => "input_unknown_group",
+            StatusCode::InputStaleSequence => "input_stale_sequence",
+            StatusCode::NoGroupSelected => "no_group_selected",
+            StatusCode::HaltJointLimit => "halt_joint_limit",
+            StatusCode::HaltSingularity => "halt_singularity",
+            StatusCode::MeasuredStateInvalid => "measured_state_invalid",
+            StatusCode::InvalidPeriod => "invalid_period",
+            StatusCode::Collision => "collision",
+        }
+    }
+
+    /// Whether the code means the operator's input was refused.
+    pub fn is_refusal(self) -> bool {
+        matches!(
+            self,
+            StatusCode::InputNonFinite
+                | StatusCode::InputBadQuaternion
+                | StatusCode::InputTriggerOutOfRange
+                | StatusCode::InputUnknownGroup
+                | StatusCode::InputStaleSequence
+        )
+    }
+}
+
+/// A status code plus, for joint-limit halts, the joint that stopped the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Status {
+    /// What happened.
+    pub code: StatusCode,
+    /// 0-based index of the joint at fault, for [`StatusCode::HaltJointLimit`].
+    pub joint: Option<u8>,
+}
+
+impl Status {
+    /// All good.
+    pub const OK: Status = Status { code: StatusCode::Ok, joint: None };
+
+    /// A status without a joint.
+    pub const fn of(code: StatusCode) -> Status {
+        Status { code, joint: None }
+    }
+}
