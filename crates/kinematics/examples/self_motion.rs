@@ -10,8 +10,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(path) => Chain::from_urdf_file(path, DEFAULT_BASE, DEFAULT_TIP)?,
         None => Chain::iiwa7(),
     };
-    println!("robot `{}`: {} joints, {} → {}", chain.robot_name(), chain.dof(), chain.base_link(), chain.tip_link());
-    println!("{:<6} {:>9} {:>9} {:>10}", "joint", "lower°", "upper°", "vel °/s");
+    println!(
+        "robot `{}`: {} joints, {} → {}",
+        chain.robot_name(),
+        chain.dof(),
+        chain.base_link(),
+        chain.tip_link()
+    );
+    println!(
+        "{:<6} {:>9} {:>9} {:>10}",
+        "joint", "lower°", "upper°", "vel °/s"
+    );
     for j in chain.joints() {
         println!(
             "{:<6} {:>9.1} {:>9.1} {:>10.1}",
@@ -29,8 +38,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     state.update(&chain, &q)?;
     let start = state.flange().translation.vector;
-    println!("\nflange at start: ({:.4}, {:.4}, {:.4}) m", start.x, start.y, start.z);
-    println!("{:>7} {:>8} {:>8} {:>8} {:>12} {:>9}", "step", "A1°", "A2°", "A3°", "drift mm", "σ_min(J)");
+    println!(
+        "\nflange at start: ({:.4}, {:.4}, {:.4}) m",
+        start.x, start.y, start.z
+    );
+    println!(
+        "{:>7} {:>8} {:>8} {:>8} {:>12} {:>9}",
+        "step", "A1°", "A2°", "A3°", "drift mm", "σ_min(J)"
+    );
     let dt = 0.001;
     let speed = 0.5; // rad/s along the unit group vector
     let steps = (2.0 / (speed * dt)) as usize;
@@ -48,11 +63,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
         // Null-space motion plus a closed-loop position correction (thesis eq. 11–14).
-        let v = state.group_vectors().get(0).map(|g| g.vector).unwrap_or_default();
+        let v = state
+            .group_vectors()
+            .get(0)
+            .map(|g| g.vector)
+            .unwrap_or_default();
         let error = start - state.flange().translation.vector;
-        let correction = state.position_svd().pseudo_inverse(state.position_jacobian()).apply(&(error * 50.0));
+        let correction = state
+            .position_svd()
+            .pseudo_inverse(state.position_jacobian())
+            .apply(&(error * 50.0));
         for k in 0..chain.dof() {
-            q[k] = chain.joints()[k].limits.clamp(q[k] + (v[k] * speed + correction[k]) * dt);
+            q[k] = chain.joints()[k]
+                .limits
+                .clamp(q[k] + (v[k] * speed + correction[k]) * dt);
         }
         state.update(&chain, &q)?;
     }

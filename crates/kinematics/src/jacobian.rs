@@ -36,6 +36,15 @@ impl<const R: usize> JacobianMatrix<R> {
         }
     }
 
+    /// A Jacobian from fixed-size storage; columns past `dof` are zeroed.
+    pub fn from_padded(mut m: SMatrix<f64, R, MAX_DOF>, dof: usize) -> Self {
+        let dof = dof.min(MAX_DOF);
+        for c in dof..MAX_DOF {
+            m.column_mut(c).fill(0.0);
+        }
+        JacobianMatrix { m, dof }
+    }
+
     /// Number of columns (movable joints).
     pub fn dof(&self) -> usize {
         self.dof

@@ -44,7 +44,10 @@ pub struct ClutchConfig {
 
 impl Default for ClutchConfig {
     fn default() -> Self {
-        ClutchConfig { engage: 0.6, release: 0.4 }
+        ClutchConfig {
+            engage: 0.6,
+            release: 0.4,
+        }
     }
 }
 
@@ -123,7 +126,12 @@ pub struct MonitorConfig {
 
 impl Default for MonitorConfig {
     fn default() -> Self {
-        MonitorConfig { near_limit_deg: 10.0, at_limit_deg: 0.05, haptic_amplitude: 0.6, haptic_duration_ms: 60.0 }
+        MonitorConfig {
+            near_limit_deg: 10.0,
+            at_limit_deg: 0.05,
+            haptic_amplitude: 0.6,
+            haptic_duration_ms: 60.0,
+        }
     }
 }
 
@@ -139,7 +147,10 @@ pub struct InputConfig {
 
 impl Default for InputConfig {
     fn default() -> Self {
-        InputConfig { timeout: 0.1, quaternion_tolerance: 1e-3 }
+        InputConfig {
+            timeout: 0.1,
+            quaternion_tolerance: 1e-3,
+        }
     }
 }
 
@@ -216,21 +227,35 @@ impl TeleopConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(ConfigError::InvalidValue { field, reason: format!("{v} must be finite and positive") })
+                Err(ConfigError::InvalidValue {
+                    field,
+                    reason: format!("{v} must be finite and positive"),
+                })
             }
         }
         fn non_negative(field: &'static str, v: f64) -> Result<(), ConfigError> {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(ConfigError::InvalidValue { field, reason: format!("{v} must be finite and non-negative") })
+                Err(ConfigError::InvalidValue {
+                    field,
+                    reason: format!("{v} must be finite and non-negative"),
+                })
             }
         }
         let c = &self.clutch;
-        if !(c.release.is_finite() && c.engage.is_finite() && 0.0 < c.release && c.release < c.engage && c.engage <= 1.0) {
+        if !(c.release.is_finite()
+            && c.engage.is_finite()
+            && 0.0 < c.release
+            && c.release < c.engage
+            && c.engage <= 1.0)
+        {
             return Err(ConfigError::InvalidValue {
                 field: "clutch",
-                reason: format!("need 0 < release ({}) < engage ({}) ≤ 1", c.release, c.engage),
+                reason: format!(
+                    "need 0 < release ({}) < engage ({}) ≤ 1",
+                    c.release, c.engage
+                ),
             });
         }
         let e = &self.end_effector;
@@ -244,10 +269,16 @@ impl TeleopConfig {
         positive("null_space.speed", n.speed)?;
         non_negative("null_space.twist_deadband_deg", n.twist_deadband_deg)?;
         non_negative("null_space.singular_threshold", n.singular_threshold)?;
-        if !(n.twist_full_deg.is_finite() && n.twist_full_deg > n.twist_deadband_deg && n.twist_full_deg <= 180.0) {
+        if !(n.twist_full_deg.is_finite()
+            && n.twist_full_deg > n.twist_deadband_deg
+            && n.twist_full_deg <= 180.0)
+        {
             return Err(ConfigError::InvalidValue {
                 field: "null_space.twist_full_deg",
-                reason: format!("{} must lie above the deadband and at most 180", n.twist_full_deg),
+                reason: format!(
+                    "{} must lie above the deadband and at most 180",
+                    n.twist_full_deg
+                ),
             });
         }
         let m = &self.monitor;
@@ -255,7 +286,10 @@ impl TeleopConfig {
         if !(m.near_limit_deg.is_finite() && m.near_limit_deg >= m.at_limit_deg) {
             return Err(ConfigError::InvalidValue {
                 field: "monitor.near_limit_deg",
-                reason: format!("{} must be finite and at least at_limit_deg", m.near_limit_deg),
+                reason: format!(
+                    "{} must be finite and at least at_limit_deg",
+                    m.near_limit_deg
+                ),
             });
         }
         if !(m.haptic_amplitude.is_finite() && (0.0..=1.0).contains(&m.haptic_amplitude)) {
@@ -266,13 +300,19 @@ impl TeleopConfig {
         }
         non_negative("monitor.haptic_duration_ms", m.haptic_duration_ms)?;
         positive("input.timeout", self.input.timeout)?;
-        positive("input.quaternion_tolerance", self.input.quaternion_tolerance)?;
+        positive(
+            "input.quaternion_tolerance",
+            self.input.quaternion_tolerance,
+        )?;
         let lists: Vec<&[usize]> = self.groups.iter().map(|g| g.as_slice()).collect();
         Ok(JointGroups::new(dof, &lists)?)
     }
 
     /// The damping schedule of the damped policy.
     pub fn damping(&self) -> Damping {
-        Damping { threshold: self.end_effector.damping_threshold, lambda_max: self.end_effector.damping_max }
+        Damping {
+            threshold: self.end_effector.damping_threshold,
+            lambda_max: self.end_effector.damping_max,
+        }
     }
 }

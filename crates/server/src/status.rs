@@ -28,6 +28,10 @@ pub enum StatusCode {
     HaltJointLimit = 20,
     /// The step would have entered a singularity (σ_min below the threshold): not executed.
     HaltSingularity = 21,
+    /// Damped policy: a joint is held at its limit while the others carry on with the task.
+    JointLimitActive = 22,
+    /// Damped policy: damping is active near a singularity (motion continues, less accurately).
+    SingularityDamped = 23,
     /// The measured joint state has the wrong size or a non-finite value: holding.
     MeasuredStateInvalid = 30,
     /// The cycle period is not finite and positive (or longer than 1 s): holding.
@@ -51,6 +55,8 @@ impl StatusCode {
             StatusCode::NoGroupSelected => "no_group_selected",
             StatusCode::HaltJointLimit => "halt_joint_limit",
             StatusCode::HaltSingularity => "halt_singularity",
+            StatusCode::JointLimitActive => "joint_limit_active",
+            StatusCode::SingularityDamped => "singularity_damped",
             StatusCode::MeasuredStateInvalid => "measured_state_invalid",
             StatusCode::InvalidPeriod => "invalid_period",
             StatusCode::Collision => "collision",
@@ -81,7 +87,10 @@ pub struct Status {
 
 impl Status {
     /// All good.
-    pub const OK: Status = Status { code: StatusCode::Ok, joint: None };
+    pub const OK: Status = Status {
+        code: StatusCode::Ok,
+        joint: None,
+    };
 
     /// A status without a joint.
     pub const fn of(code: StatusCode) -> Status {

@@ -1,0 +1,62 @@
+//! One full control cycle of the teleoperation core (kinematics, controller, monitor).
+//!
+//! `cargo bench -p selfmotion-server`; figures go to `benches/README.md`. The baseline in the
+//! same run is the bare kinematics update the step contains.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{UnitQuaternion, Vector3};
+use selfmotion_kinematics::{Chain, JointGroups, KinematicsState};
+use selfmotion_server::{HandInput, MeasuredState, OperatorInput, Teleop, TeleopConfig};
+
+const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
+
+fn step(c: &mut Criterion) {
+    let chain = Chain::iiwa7();
+    let mut state = KinematicsState::new(&chain, JointGroups::iiwa_thesis());
+    let mut g = c.benchmark_group("teleop_step");
+    g.bench_function("baseline_kinematics_update", |b| {
+        b.iter(|| state.update(&chain, black_box(&Q0)).unwrap())
+    });
+
+    let level = [0.0, 0.0, 0.0, 1.0];
+    for (name, right_trigger, left_trigger) in
+        [("end_effector", 1.0, 0.0), ("null_space", 0.0, 1.0)]
+    {
+        let mut teleop = Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap();
+        let measured = MeasuredState::at_rest(&Q0);
+        let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5);
+        let mut seq = 0u64;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                seq += 1;
+                // A slowly moving hand so every cycle does real work; reset well inside the limits.
+                if seq % 2000 == 0 {
+                    teleop.reset();
+                }
+                let s = (seq % 2000) as f64 * 1e-4;
+                let input = OperatorInput {
+                    seq,
+                    timestamp: 0.0,
+                    right: HandInput::at([0.3 + s, -0.1, 1.0], level, right_trigger),
+                    left: HandInput::at(
+                        [0.0, 0.3, 1.0],
+                        if seq % 2000 < 2 {
+                            level
+                        } else {
+                            [twist.i, twist.j, twist.k, twist.w]
+                        },
+                        left_trigger,
+                    ),
+                    group: Some(0),
+                };
+                teleop.step(Some(black_box(&input)), &measured, 0.001)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, step);
+criterion_main!(benches);

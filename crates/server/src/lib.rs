@@ -1,0 +1,27 @@
+//! selfmotion-server: the teleoperation core of selfmotion.
+//!
+//! [`Teleop::step`] runs one control cycle: it validates the operator input, switches between
+//! Hold, end-effector and null-space control, computes a joint step, applies the limit policy and
+//! produces the operator feedback. It is deterministic and allocation-free.
+#![warn(missing_docs)]
+
+mod config;
+mod input;
+mod monitor;
+mod scenario;
+mod scripted;
+mod status;
+mod switcher;
+mod teleop;
+
+pub use config::{
+    ClutchConfig, ConfigError, EndEffectorConfig, InputConfig, LimitPolicy, MonitorConfig,
+    NullSpaceConfig, TeleopConfig, TwistMode,
+};
+pub use input::{HandInput, OperatorInput};
+pub use monitor::{BarColor, Feedback, Hand, HapticPulse, JointFeedback, JointState, Monitor};
+pub use scenario::{Scenario, ScenarioError, THESIS_SCENARIO};
+pub use scripted::{OperatorScript, Strategy, TrialResult, run_trial};
+pub use status::{Status, StatusCode};
+pub use switcher::{Clutch, Mode, Switcher};
+pub use teleop::{MAX_PERIOD, MeasuredState, Teleop, TeleopOutput, twist_about_x};

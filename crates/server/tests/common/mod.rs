@@ -1,0 +1,34 @@
+//! Helpers shared by the teleop tests.
+#![allow(dead_code)]
+
+use selfmotion_kinematics::Chain;
+use selfmotion_server::{
+    HandInput, MeasuredState, OperatorInput, Teleop, TeleopConfig, TeleopOutput,
+};
+
+pub const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
+pub const DT: f64 = 0.001;
+pub const LEVEL: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
+
+pub fn teleop() -> Teleop {
+    Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap()
+}
+
+pub fn input(seq: u64, right: HandInput, left: HandInput, group: Option<usize>) -> OperatorInput {
+    OperatorInput {
+        seq,
+        timestamp: seq as f64 * DT,
+        right,
+        left,
+        group,
+    }
+}
+
+pub fn right_hand(position: [f64; 3], trigger: f64) -> HandInput {
+    HandInput::at(position, LEVEL, trigger)
+}
+
+/// An ideal plant: the measured state is the command.
+pub fn follow(out: &TeleopOutput) -> MeasuredState {
+    MeasuredState::at_rest(&out.q_cmd.as_slice()[..7])
+}

@@ -1,0 +1,155 @@
+//! Each input refusal holds the arm with its own status code.
+#![allow(clippy::needless_range_loop)] // index-heavy joint checks read best with indices
+
+mod common;
+
+use common::*;
+use selfmotion_server::{HandInput, MeasuredState, Mode, OperatorInput, StatusCode, Teleop};
+
+/// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`.
+fn refused(bad: OperatorInput, expected: StatusCode) {
+    let mut teleop = teleop();
+    let mut m = MeasuredState::at_rest(&Q0);
+    let mut last = None;
+    for seq in 1..50u64 {
+        let out = teleop.step(
+            Some(&input(
+                seq,
+                right_hand([0.01 * seq as f64, 0.0, 1.0], 1.0),
+                HandInput::ABSENT,
+                None,
+            )),
+            &m,
+            DT,
+        );
+        m = follow(&out);
+        last = Some(out);
+    }
+    let before = last.unwrap().q_cmd;
+    let out = teleop.step(Some(&bad), &m, DT);
+    assert_eq!(out.status.code, expected);
+    assert_eq!(out.mode, Mode::Hold);
+    assert_eq!(out.q_cmd, before, "the arm must hold");
+}
+
+fn good(seq: u64) -> OperatorInput {
+    input(
+        seq,
+        right_hand([0.6, 0.0, 1.0], 1.0),
+        HandInput::ABSENT,
+        None,
+    )
+}
+
+#[test]
+fn nan_is_refused() {
+    let mut bad = good(100);
+    bad.right.position[1] = f64::NAN;
+    refused(bad, StatusCode::InputNonFinite);
+}
+
+#[test]
+fn infinity_is_refused() {
+    let mut bad = good(100);
+    bad.right.trigger = f64::INFINITY;
+    refused(bad, StatusCode::InputNonFinite);
+    let mut bad = good(100);
+    bad.timestamp = f64::NEG_INFINITY;
+    refused(bad, StatusCode::InputNonFinite);
+}
+
+#[test]
+fn zero_quaternion_is_refused() {
+    let mut bad = good(100);
+    bad.right.orientation = [0.0; 4];
+    refused(bad, StatusCode::InputBadQuaternion);
+}
+
+#[test]
+fn non_unit_quaternion_is_refused() {
+    let mut bad = good(100);
+    bad.right.orientation = [0.0, 0.0, 0.0, 1.01];
+    refused(bad, StatusCode::InputBadQuaternion);
+}
+
+#[test]
+fn trigger_above_one_is_refused() {
+    let mut bad = good(100);
+    bad.right.trigger = 5.0;
+    refused(bad, StatusCode::InputTriggerOutOfRange);
+}
+
+#[test]
+fn unknown_group_is_refused() {
+    let mut bad = good(100);
+    bad.group = Some(4);
+    refused(bad, StatusCode::InputUnknownGroup);
+}
+
+#[test]
+fn sequence_going_backwards_is_refused() {
+    refused(good(3), StatusCode::InputStaleSequence);
+}
+
+#[test]
+fn silence_longer_than_timeout_holds() {
+    let mut teleop = teleop();
+    let m = MeasuredState::at_rest(&Q0);
+    teleop.step(Some(&good(1)), &m, DT);
+    let mut out = teleop.step(None, &m, DT);
+    assert_eq!(out.status.code, StatusCode::Ok);
+    for _ in 0..100 {
+        out = teleop.step(None, &m, DT);
+    }
+    assert_eq!(out.status.code, StatusCode::InputTimeout);
+    assert_eq!(out.mode, Mode::Hold);
+    // A fresh input re-engages (re-anchored: no jump).
+    let q = out.q_cmd;
+    let out = teleop.step(Some(&good(2)), &m, DT);
+    assert_eq!(out.mode, Mode::EndEffector);
+    assert!((out.q_cmd - q).norm() < 1e-9);
+}
+
+#[test]
+fn no_input_yet_holds() {
+    let mut teleop = teleop();
+    let out = teleop.step(None, &MeasuredState::at_rest(&Q0), DT);
+    assert_eq!(out.status.code, StatusCode::NoInput);
+    assert_eq!(&out.q_cmd.as_slice()[..7], &Q0);
+}
+
+#[test]
+fn bad_period_and_bad_measurement_hold() {
+    let mut teleop = teleop();
+    let m = MeasuredState::at_rest(&Q0);
+    assert_eq!(
+        teleop.step(Some(&good(1)), &m, f64::NAN).status.code,
+        StatusCode::InvalidPeriod
+    );
+    assert_eq!(
+        teleop.step(Some(&good(1)), &m, -0.001).status.code,
+        StatusCode::InvalidPeriod
+    );
+    let mut bad = m;
+    bad.q[2] = f64::NAN;
+    assert_eq!(
+        teleop.step(Some(&good(1)), &bad, DT).status.code,
+        StatusCode::MeasuredStateInvalid
+    );
+    let mut touching = m;
+    touching.collision = true;
+    assert_eq!(
+        teleop.step(Some(&good(2)), &touching, DT).status.code,
+        StatusCode::Collision
+    );
+}
+
+#[test]
+fn measured_state_outside_limits_is_clamped_into_them() {
+    let mut teleop = teleop();
+    let mut q = Q0;
+    q[3] = -3.0; // beyond A4's −120°
+    let out = teleop.step(Some(&good(1)), &MeasuredState::at_rest(&q), DT);
+    assert!(out.q_cmd[3] >= teleop.chain().lower()[3]);
+    let _: &Teleop = &teleop;
+}
