@@ -123,8 +123,10 @@
       <material name="kuka_orange"/>
     </visual>
     <collision>
-      <origin xyz="0 -0.03535 0.09625" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.054" length="0.1525"/></geometry>
+      <!-- Shorter than the body: the real forearm narrows below the wrist, so that the flange
+           clears it with A6 at ±120°. -->
+      <origin xyz="0 -0.03535 0.055" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.054" length="0.07"/></geometry>
     </collision>
   </link>
   <link name="link_6">

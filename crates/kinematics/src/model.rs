@@ -327,6 +327,25 @@ impl Chain {
         self.segments.len()
     }
 
+    /// Origin of segment `i` (the joint before link [`Chain::link_names`]`[i]`) in its parent link's frame.
+    pub fn segment_origin(&self, i: usize) -> Option<IsometryMatrix3<f64>> {
+        self.segments.get(i).map(|s| s.origin)
+    }
+
+    /// Unit rotation axis of segment `i` in its joint frame, `None` for a fixed joint (or no segment).
+    pub fn segment_axis(&self, i: usize) -> Option<Vector3<f64>> {
+        self.segments
+            .get(i)
+            .and_then(|s| s.axis.map(|a| a.vector()))
+    }
+
+    /// Index into the joint vector of segment `i`, `None` for a fixed joint (or no segment).
+    pub fn segment_joint_index(&self, i: usize) -> Option<usize> {
+        self.segments
+            .get(i)
+            .and_then(|s| s.axis.map(|_| s.joint_index))
+    }
+
     /// Lower position limits, radians (−∞ for continuous joints).
     pub fn lower(&self) -> &[f64] {
         &self.lower

@@ -5,6 +5,7 @@
 //! produces the operator feedback. It is deterministic and allocation-free.
 #![warn(missing_docs)]
 
+pub mod backend;
 mod config;
 mod input;
 mod monitor;

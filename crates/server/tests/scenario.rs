@@ -6,6 +6,7 @@ mod common;
 
 use common::follow;
 use selfmotion_kinematics::Chain;
+use selfmotion_server::backend::{Backend, RapierBackend, RapierConfig};
 use selfmotion_server::{OperatorScript, Scenario, Strategy, Teleop, TeleopConfig, run_trial};
 
 #[test]
@@ -55,4 +56,42 @@ fn bad_scenarios_are_refused() {
     let text =
         selfmotion_server::THESIS_SCENARIO.replace("sphere_radius = 0.03", "sphere_radius = -1.0");
     assert!(Scenario::from_toml(&text).is_err());
+}
+
+#[test]
+fn scenario_behaves_the_same_on_the_rapier_arm() {
+    let chain = Chain::iiwa7();
+    let scenario = Scenario::thesis();
+    let mut teleop = Teleop::new(chain.clone(), TeleopConfig::default()).unwrap();
+    let script = OperatorScript::default();
+    for (strategy, completes) in [
+        (Strategy::EndEffectorOnly, false),
+        (Strategy::NullSpaceAdjust, true),
+    ] {
+        let mut sim =
+            RapierBackend::new(&chain, &scenario.q_start(), &RapierConfig::default()).unwrap();
+        let mut worst: f64 = 0.0;
+        let result = run_trial(&mut teleop, &scenario, strategy, &script, 0.001, |out| {
+            sim.command(&out.q_cmd).unwrap();
+            let s = sim.advance().unwrap();
+            for i in 0..7 {
+                worst = worst.max((s.q[i] - out.q_cmd[i]).abs());
+            }
+            s
+        });
+        assert_eq!(
+            result.completed, completes,
+            "{strategy:?}: reached {:.2}",
+            result.max_fraction
+        );
+        assert!(
+            !sim.state().collision,
+            "unexpected contact {:?}",
+            sim.contact()
+        );
+        assert!(
+            worst < 0.05,
+            "{strategy:?}: simulated arm lagged the command by {worst} rad"
+        );
+    }
 }
