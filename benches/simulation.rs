@@ -13,19 +13,13 @@ const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 fn step(c: &mut Criterion) {
     let chain = Chain::iiwa7();
     let mut g = c.benchmark_group("simulation_step_1ms");
-    for (name, ground) in [
-        ("rapier_with_floor_and_colliders", true),
-        ("rapier_no_floor", false),
+    for (name, ground, colliders) in [
+        ("rapier_default_floor_and_colliders", true, true),
+        ("rapier_colliders_no_floor", false, true),
+        ("baseline_rapier_bare_multibody", false, false),
     ] {
-        let mut sim = RapierBackend::new(
-            &chain,
-            &Q0,
-            &RapierConfig {
-                ground,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let config = RapierConfig { ground, colliders, ..Default::default() };
+        let mut sim = RapierBackend::new(&chain, &Q0, &config).unwrap();
         let mut k = 0u64;
         g.bench_function(name, |b| {
             b.iter(|| {

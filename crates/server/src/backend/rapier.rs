@@ -17,6 +17,10 @@ pub struct RapierConfig {
     pub dt: f64,
     /// Physics substeps per period (default 1).
     pub substeps: usize,
+    /// Constraint-solver iterations per substep (default 2: the joints are reduced coordinates,
+    /// so only the motors, limits and contacts are iterated; 2 keeps the tracking and limit tests
+    /// passing at about 60 % of the cost of rapier's default 4, and 1 lets limits overshoot).
+    pub solver_iterations: usize,
     /// Position-motor stiffness per joint, N·m/rad; empty = 600 × the joint's effort limit.
     pub stiffness: Vec<f64>,
     /// Position-motor damping per joint, N·m·s/rad; empty = 1 % of the stiffness.
@@ -25,6 +29,9 @@ pub struct RapierConfig {
     pub gravity: f64,
     /// Whether there is a floor at z = 0 (default true).
     pub ground: bool,
+    /// Whether links get colliders from the URDF `<collision>` elements (default true; without
+    /// them no contact is detected).
+    pub colliders: bool,
     /// Deceleration the motor-target generator plans with when it approaches the command,
     /// rad/s² (default 100): the target brakes so the arm arrives without overshoot.
     pub braking: f64,
@@ -35,10 +42,12 @@ impl Default for RapierConfig {
         RapierConfig {
             dt: 0.001,
             substeps: 1,
+            solver_iterations: 2,
             stiffness: Vec::new(),
             damping: Vec::new(),
             gravity: 9.81,
             ground: true,
+            colliders: true,
             braking: 100.0,
         }
     }
@@ -72,7 +81,9 @@ pub struct RapierBackend {
     state: MeasuredState,
     contact: Option<(u128, u128)>,
     link_names: Vec<String>,
-    base: RigidBodyHandle,
+    /// Per link (0 = base): the body it is part of and its pose in that body's frame (massless,
+    /// geometry-less links on fixed joints, such as a flange frame, are not simulated bodies).
+    link_bodies: Vec<(RigidBodyHandle, nalgebra::IsometryMatrix3<f64>)>,
 }
 
 impl std::fmt::Debug for RapierBackend {
@@ -151,6 +162,7 @@ impl RapierBackend {
         let mut world = PhysicsWorld::new();
         world.gravity = DVec3::new(0.0, 0.0, -config.gravity);
         world.integration_parameters.dt = config.dt / config.substeps as f64;
+        world.integration_parameters.num_solver_iterations = config.solver_iterations;
 
         let mut frames = LinkFrames::new(chain);
         chain
@@ -160,13 +172,24 @@ impl RapierBackend {
         let base = world
             .bodies
             .insert(RigidBodyBuilder::fixed().can_sleep(false).build());
-        if let Some(l) = link(chain.base_link()) {
+        if let Some(l) = link(chain.base_link()).filter(|_| config.colliders) {
             add_colliders(&mut world, l, base, 0)?;
         }
         let mut parent = base;
+        let mut parent_offset = nalgebra::IsometryMatrix3::identity();
         let mut joints = Vec::with_capacity(dof);
         let mut link_names = vec![chain.base_link().to_owned()];
+        let mut link_bodies = vec![(base, parent_offset)];
         for (i, name) in chain.link_names().enumerate() {
+            let origin = chain.segment_origin(i).expect("segment exists");
+            let is_virtual = chain.segment_axis(i).is_none()
+                && link(name).is_none_or(|l| l.inertial.mass.value <= 0.0 && l.collision.is_empty());
+            if is_virtual {
+                parent_offset *= origin;
+                link_names.push(name.to_owned());
+                link_bodies.push((parent, parent_offset));
+                continue;
+            }
             let mut builder = RigidBodyBuilder::dynamic()
                 .can_sleep(false)
                 .pose(pose_of(&frames.as_slice()[i]));
@@ -196,11 +219,12 @@ impl RapierBackend {
                 }
             }
             let body = world.bodies.insert(builder.build());
-            if let Some(l) = link(name) {
-                add_colliders(&mut world, l, body, i as u128 + 1)?;
+            if let Some(l) = link(name).filter(|_| config.colliders) {
+                add_colliders(&mut world, l, body, link_names.len() as u128)?;
             }
             link_names.push(name.to_owned());
-            let origin = chain.segment_origin(i).expect("segment exists");
+            link_bodies.push((body, nalgebra::IsometryMatrix3::identity()));
+            let origin = parent_offset * origin;
             let joint = match (chain.segment_axis(i), chain.segment_joint_index(i)) {
                 (Some(axis), Some(j)) => {
                     // Joint frames whose x axis is the rotation axis: frame2 in the child, frame1 = origin · frame2.
@@ -238,6 +262,7 @@ impl RapierBackend {
                 joints.push(handle);
             }
             parent = body;
+            parent_offset = nalgebra::IsometryMatrix3::identity();
         }
         if config.ground {
             world.colliders.insert(
@@ -282,7 +307,7 @@ impl RapierBackend {
             state: MeasuredState::at_rest(q0),
             contact: None,
             link_names,
-            base,
+            link_bodies,
         };
         backend.read_state();
         Ok(backend)
@@ -302,25 +327,13 @@ impl RapierBackend {
 
     /// The simulated pose of link `i` of [`Chain::link_names`] (0 = the base), base frame.
     pub fn link_pose(&self, i: usize) -> Option<nalgebra::IsometryMatrix3<f64>> {
-        let handle = if i == 0 {
-            self.base
-        } else {
-            let (mb, id) = self.world.multibody_joints.get(self.joints[0])?;
-            let _ = id;
-            mb.link(i)?.rigid_body_handle()
-        };
-        let p = self.world.bodies.get(handle)?.position();
+        let (handle, offset) = self.link_bodies.get(i)?;
+        let p = self.world.bodies.get(*handle)?.position();
         let t = p.translation;
-        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            p.rotation.w,
-            p.rotation.x,
-            p.rotation.y,
-            p.rotation.z,
-        ));
-        Some(nalgebra::IsometryMatrix3::from_parts(
-            nalgebra::Translation3::new(t.x, t.y, t.z),
-            q.to_rotation_matrix(),
-        ))
+        let r = p.rotation;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z));
+        let body = nalgebra::IsometryMatrix3::from_parts(nalgebra::Translation3::new(t.x, t.y, t.z), q.to_rotation_matrix());
+        Some(body * offset)
     }
 
     fn read_state(&mut self) {
