@@ -18,7 +18,11 @@ fn step(c: &mut Criterion) {
         ("rapier_colliders_no_floor", false, true),
         ("baseline_rapier_bare_multibody", false, false),
     ] {
-        let config = RapierConfig { ground, colliders, ..Default::default() };
+        let config = RapierConfig {
+            ground,
+            colliders,
+            ..Default::default()
+        };
         let mut sim = RapierBackend::new(&chain, &Q0, &config).unwrap();
         let mut k = 0u64;
         g.bench_function(name, |b| {

@@ -8,6 +8,7 @@
 pub mod backend;
 mod config;
 mod input;
+pub mod metrics;
 mod monitor;
 mod scenario;
 mod scripted;

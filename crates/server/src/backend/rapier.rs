@@ -183,7 +183,8 @@ impl RapierBackend {
         for (i, name) in chain.link_names().enumerate() {
             let origin = chain.segment_origin(i).expect("segment exists");
             let is_virtual = chain.segment_axis(i).is_none()
-                && link(name).is_none_or(|l| l.inertial.mass.value <= 0.0 && l.collision.is_empty());
+                && link(name)
+                    .is_none_or(|l| l.inertial.mass.value <= 0.0 && l.collision.is_empty());
             if is_virtual {
                 parent_offset *= origin;
                 link_names.push(name.to_owned());
@@ -331,8 +332,13 @@ impl RapierBackend {
         let p = self.world.bodies.get(*handle)?.position();
         let t = p.translation;
         let r = p.rotation;
-        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z));
-        let body = nalgebra::IsometryMatrix3::from_parts(nalgebra::Translation3::new(t.x, t.y, t.z), q.to_rotation_matrix());
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            r.w, r.x, r.y, r.z,
+        ));
+        let body = nalgebra::IsometryMatrix3::from_parts(
+            nalgebra::Translation3::new(t.x, t.y, t.z),
+            q.to_rotation_matrix(),
+        );
         Some(body * offset)
     }
 
