@@ -1,28 +1,12 @@
 //! Regression test: kinematics calls in a control cycle never touch the heap.
 #![allow(clippy::needless_range_loop)] // index-heavy numerical checks read best with indices
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
 
+use counting_allocator::{CountingAllocator, allocations};
 use nalgebra::{Vector3, Vector6};
 use selfmotion_kinematics::{Chain, Damping, JointGroups, KinematicsState, NullSpace};
-
-struct CountingAllocator;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -34,7 +18,7 @@ fn kinematics_update_does_not_allocate() {
     let q = [0.2, 0.6, -0.1, -1.3, 0.1, 0.8, 0.0];
     let damping = Damping::default();
 
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut checksum = 0.0;
     for i in 0..100 {
         let mut qi = q;
@@ -56,7 +40,7 @@ fn kinematics_update_does_not_allocate() {
             flange.translation.x + dq.norm() + null.projector()[(0, 0)] + state.svd().sigma_min();
         let _ = chain.flange_pose(&[0.0; 3]); // an error path must not allocate either
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(checksum.is_finite());
     assert_eq!(
         after - before,

@@ -3,30 +3,14 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
 
 use common::*;
+use counting_allocator::{CountingAllocator, allocations};
 use nalgebra::{UnitQuaternion, Vector3};
 use selfmotion_kinematics::Chain;
 use selfmotion_server::{HandInput, LimitPolicy, MeasuredState, Teleop, TeleopConfig};
-
-struct CountingAllocator;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -44,7 +28,7 @@ fn teleop_step_does_not_allocate() {
         .unwrap();
         let mut m = MeasuredState::at_rest(&[0.0, 0.9, 0.0, -2.0, 0.0, 0.6, 0.0]);
         let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5);
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         for seq in 1..3000u64 {
             let s = seq as f64 * 1e-3;
             // EE towards the elbow limit, then null space, then bad input and silence.
@@ -70,7 +54,7 @@ fn teleop_step_does_not_allocate() {
             };
             m = follow(&out);
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(
             after - before,
             0,
