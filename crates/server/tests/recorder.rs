@@ -1,0 +1,131 @@
+//! MCAP recording: counts per channel, Foxglove transforms, readability without a footer.
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::*;
+use selfmotion_kinematics::Chain;
+use selfmotion_server::protocol::{CycleStats, FeedbackMsg, OperatorInputMsg, RobotStateMsg};
+use selfmotion_server::recorder::{Record, Recorder};
+use selfmotion_server::{HandInput, MeasuredState};
+
+/// Counts messages per topic until the end of the file or the first unreadable record.
+fn count(path: &std::path::Path) -> (BTreeMap<String, usize>, Vec<serde_json::Value>) {
+    let bytes = std::fs::read(path).unwrap();
+    let mut counts = BTreeMap::new();
+    let mut tf = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let Ok(m) = m else { break };
+        *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
+        if m.channel.topic == "/tf" && tf.len() < 2 {
+            tf.push(serde_json::from_slice(&m.data).unwrap());
+        }
+    }
+    (counts, tf)
+}
+
+fn run(recorder: &mut Recorder, cycles: u64) {
+    let mut teleop = teleop();
+    let mut m = MeasuredState::at_rest(&Q0);
+    for seq in 1..=cycles {
+        let inp = input(
+            seq,
+            right_hand([0.3, 0.0, 1.0 + 1e-4 * seq as f64], 1.0),
+            HandInput::ABSENT,
+            None,
+        );
+        let out = teleop.step(Some(&inp), &m, DT);
+        m = follow(&out);
+        let stats = CycleStats {
+            cycle: seq,
+            t: seq as f64 * DT,
+            ..Default::default()
+        };
+        recorder.record(Record::Input {
+            t: stats.t,
+            msg: OperatorInputMsg::from_input(&inp, 7),
+        });
+        recorder.record(Record::State(RobotStateMsg::new(&out, &m, 7, &stats)));
+        recorder.record(Record::Feedback(FeedbackMsg::new(&out, &stats)));
+        if seq % 100 == 0 {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+}
+
+#[test]
+fn recording_counts_match_and_transforms_animate_the_arm() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 10).unwrap();
+    run(&mut recorder, 1000);
+    let summary = recorder.finish().unwrap();
+    assert_eq!(
+        (
+            summary.input,
+            summary.state,
+            summary.feedback,
+            summary.tf,
+            summary.dropped
+        ),
+        (1000, 1000, 1000, 100, 0)
+    );
+    let (counts, tf) = count(&path);
+    assert_eq!(counts["/input"], 1000);
+    assert_eq!(counts["/state"], 1000);
+    assert_eq!(counts["/feedback"], 1000);
+    assert_eq!(counts["/tf"], 100);
+    let transforms = tf[0]["transforms"].as_array().unwrap();
+    assert_eq!(transforms.len(), 8);
+    assert_eq!(transforms[0]["parent_frame_id"], "link_0");
+    assert_eq!(transforms[7]["child_frame_id"], "link_ee");
+    // The URDF travels with the file.
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.attachment_indexes.len(), 1);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn file_is_readable_up_to_the_last_flush_while_still_being_written() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-rec-open-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("open.mcap");
+    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 10).unwrap();
+    run(&mut recorder, 500);
+    std::thread::sleep(selfmotion_server::recorder::FLUSH_INTERVAL * 3);
+    // Record one more so the writer wakes and flushes, then read the footer-less file.
+    run(&mut recorder, 1);
+    std::thread::sleep(selfmotion_server::recorder::FLUSH_INTERVAL * 2);
+    let (counts, _) = count(&path);
+    assert!(
+        counts.get("/state").copied().unwrap_or(0) >= 500,
+        "{counts:?}"
+    );
+    recorder.finish().unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_full_ring_drops_and_counts_instead_of_blocking() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-rec-full-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("full.mcap");
+    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 4, 1).unwrap();
+    let m = MeasuredState::at_rest(&Q0);
+    let out = teleop().step(None, &m, DT);
+    for i in 0..10_000u64 {
+        let stats = CycleStats {
+            cycle: i,
+            t: i as f64 * 1e-6,
+            ..Default::default()
+        };
+        recorder.record(Record::State(RobotStateMsg::new(&out, &m, 7, &stats)));
+    }
+    let summary = recorder.finish().unwrap();
+    assert!(summary.dropped > 0);
+    assert_eq!(summary.state + summary.dropped, 10_000);
+    std::fs::remove_dir_all(&dir).ok();
+}
