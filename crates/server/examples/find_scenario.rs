@@ -65,7 +65,7 @@ fn main() {
             Strategy::EndEffectorOnly,
             &script,
             0.001,
-            |o| selfmotion_server::MeasuredState::at_rest(&o.q_cmd.as_slice()[..7]),
+            |_, o| selfmotion_server::MeasuredState::at_rest(&o.q_cmd.as_slice()[..7]),
         );
         let Some(joint) = ee.stalled_joint else {
             continue;
@@ -80,7 +80,7 @@ fn main() {
             Strategy::NullSpaceAdjust,
             &script,
             0.001,
-            |o| selfmotion_server::MeasuredState::at_rest(&o.q_cmd.as_slice()[..7]),
+            |_, o| selfmotion_server::MeasuredState::at_rest(&o.q_cmd.as_slice()[..7]),
         );
         if !ns.completed {
             continue;

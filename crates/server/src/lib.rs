@@ -7,6 +7,7 @@
 
 pub mod backend;
 mod config;
+pub mod demo;
 mod input;
 pub mod metrics;
 mod monitor;
@@ -15,6 +16,7 @@ pub mod recorder;
 pub mod ring;
 mod scenario;
 mod scripted;
+pub mod server_config;
 mod status;
 mod switcher;
 mod teleop;

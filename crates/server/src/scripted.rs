@@ -73,14 +73,15 @@ enum Phase {
     Release { since: f64 },
 }
 
-/// Runs one trial. `plant` turns each cycle's output into the next measured state (a backend).
+/// Runs one trial. `plant` gets each cycle's operator input and core output and returns the
+/// next measured state (it drives a backend, and may record).
 pub fn run_trial(
     teleop: &mut Teleop,
     scenario: &Scenario,
     strategy: Strategy,
     script: &OperatorScript,
     dt: f64,
-    mut plant: impl FnMut(&TeleopOutput) -> MeasuredState,
+    mut plant: impl FnMut(&OperatorInput, &TeleopOutput) -> MeasuredState,
 ) -> TrialResult {
     let chain = teleop.chain().clone();
     let (start, end) = scenario.path(&chain).expect("scenario fits the robot");
@@ -135,7 +136,7 @@ pub fn run_trial(
             group,
         };
         let out = teleop.step(Some(&input), &measured, dt);
-        measured = plant(&out);
+        measured = plant(&input, &out);
         let p = out.flange.translation.vector;
         result.path.push(p);
         let fraction = Scenario::fraction(&start, &end, &p);

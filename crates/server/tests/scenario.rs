@@ -20,7 +20,7 @@ fn scenario_stalls_with_halt_and_completes_with_null_space_adjustment() {
         Strategy::EndEffectorOnly,
         &script,
         0.001,
-        follow,
+        |_, o| follow(o),
     );
     assert!(!ee.completed);
     let joint = ee.stalled_joint.expect("stalls");
@@ -34,7 +34,7 @@ fn scenario_stalls_with_halt_and_completes_with_null_space_adjustment() {
         Strategy::NullSpaceAdjust,
         &script,
         0.001,
-        follow,
+        |_, o| follow(o),
     );
     assert!(
         ns.completed,
@@ -71,14 +71,21 @@ fn scenario_behaves_the_same_on_the_rapier_arm() {
         let mut sim =
             RapierBackend::new(&chain, &scenario.q_start(), &RapierConfig::default()).unwrap();
         let mut worst: f64 = 0.0;
-        let result = run_trial(&mut teleop, &scenario, strategy, &script, 0.001, |out| {
-            sim.command(&out.q_cmd).unwrap();
-            let s = sim.advance().unwrap();
-            for i in 0..7 {
-                worst = worst.max((s.q[i] - out.q_cmd[i]).abs());
-            }
-            s
-        });
+        let result = run_trial(
+            &mut teleop,
+            &scenario,
+            strategy,
+            &script,
+            0.001,
+            |_, out| {
+                sim.command(&out.q_cmd).unwrap();
+                let s = sim.advance().unwrap();
+                for i in 0..7 {
+                    worst = worst.max((s.q[i] - out.q_cmd[i]).abs());
+                }
+                s
+            },
+        );
         assert_eq!(
             result.completed, completes,
             "{strategy:?}: reached {:.2}",

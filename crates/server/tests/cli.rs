@@ -1,0 +1,94 @@
+//! The `selfmotion` binary: info, demo (table, JSON, MCAP) and configuration errors.
+
+use std::process::Command;
+
+fn selfmotion() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+}
+
+#[test]
+fn info_prints_the_model() {
+    let out = selfmotion().arg("info").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("A4") && text.contains("-120.0") && text.contains("{A1, A2, A3}"));
+    assert!(text.contains("(0.0000, 0.0000, 1.2660)"), "{text}");
+}
+
+#[test]
+fn info_on_a_broken_urdf_names_the_joint() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/urdf/missing_limit.urdf"
+    );
+    let out = selfmotion()
+        .args(["info", "--urdf", path, "--base", "base", "--tip", "tool"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8(out.stderr).unwrap().contains("j2"));
+}
+
+#[test]
+fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mcap = dir.join("demo.mcap");
+    let out = selfmotion()
+        .args(["demo", "--json", "--backend", "kinematic", "--record"])
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = summary["conditions"].as_array().unwrap();
+    assert_eq!(c[0]["completed"], false);
+    assert_eq!(c[0]["stalled_joint"], "A6");
+    let f = c[0]["stall_fraction"].as_f64().unwrap();
+    assert!((0.6..=0.9).contains(&f));
+    assert_eq!(c[1]["completed"], true);
+    assert!(c[1]["completion_time"].as_f64().unwrap() > 0.0);
+    let rec = &summary["recording"];
+    let cycles = c[0]["cycles"].as_u64().unwrap() + c[1]["cycles"].as_u64().unwrap();
+    assert_eq!(rec["state"].as_u64().unwrap(), cycles);
+    assert_eq!(rec["dropped"].as_u64().unwrap(), 0);
+    let bytes = std::fs::read(&mcap).unwrap();
+    let states = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .filter(|m| m.as_ref().unwrap().channel.topic == "/state")
+        .count();
+    assert_eq!(states as u64, cycles);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn unknown_config_key_is_an_error_naming_it() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[loop]\nrate_hz = 1000.0\nratee = 3\n").unwrap();
+    let out = selfmotion()
+        .args(["demo", "--config"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8(out.stderr).unwrap().contains("ratee"));
+    std::fs::write(&bad, "[teleop.input]\ntimeout = -1.0\n").unwrap();
+    let out = selfmotion()
+        .args(["demo", "--config"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8(out.stderr)
+            .unwrap()
+            .contains("input.timeout")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
