@@ -16,6 +16,7 @@ pub mod recorder;
 pub mod ring;
 mod scenario;
 mod scripted;
+pub mod serve;
 pub mod server_config;
 mod status;
 mod switcher;

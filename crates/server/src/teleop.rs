@@ -118,6 +118,8 @@ pub struct Teleop {
     last_seq: Option<u64>,
     last_input: Option<OperatorInput>,
     last_input_time: f64,
+    /// Set by a refused input and kept until a valid new input arrives: the arm holds meanwhile.
+    refusal: Option<StatusCode>,
     time: f64,
     monitor: Monitor,
 }
@@ -141,6 +143,7 @@ impl Teleop {
             last_seq: None,
             last_input: None,
             last_input_time: 0.0,
+            refusal: None,
             time: 0.0,
             monitor: Monitor::default(),
         })
@@ -166,6 +169,12 @@ impl Teleop {
         &self.kin
     }
 
+    /// Forgets the last sequence number (a new client took over); the command, mode and clutch
+    /// stay, so nothing moves.
+    pub fn forget_sequence(&mut self) {
+        self.last_seq = None;
+    }
+
     /// Forgets the command and the clutch; the next step starts again from the measured state.
     pub fn reset(&mut self) {
         self.initialized = false;
@@ -173,6 +182,7 @@ impl Teleop {
         self.anchor = None;
         self.last_input = None;
         self.last_seq = None;
+        self.refusal = None;
     }
 
     /// Runs one control cycle of period `dt` seconds. `input` is the newest operator input

@@ -36,6 +36,21 @@ enum Command {
         #[arg(long, value_enum)]
         backend: Option<BackendKind>,
     },
+    /// Run the control loop over iceoryx2 until SIGINT/SIGTERM.
+    Serve {
+        /// Configuration file (TOML).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Record to this MCAP file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Backend (default: rapier).
+        #[arg(long, value_enum)]
+        backend: Option<BackendKind>,
+        /// Stop after this many seconds (default: run until a signal).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
     /// Print the robot model: joints, limits, groups, flange at the zero pose.
     Info {
         /// URDF file (default: the embedded iiwa 7).
@@ -120,6 +135,37 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { urdf, base, tip } => info(urdf, &base, &tip),
+        Command::Serve {
+            config,
+            record,
+            backend,
+            duration,
+        } => load_config(config.as_ref()).and_then(|mut c| {
+            if let Some(b) = backend {
+                c.backend = b;
+            }
+            let max = match duration {
+                Some(d) if d.is_finite() && d > 0.0 => Some(std::time::Duration::from_secs_f64(d)),
+                Some(d) => {
+                    return Err(format!(
+                        "--duration {d} must be a positive number of seconds"
+                    ));
+                }
+                None => None,
+            };
+            let summary = selfmotion_server::serve::serve(&c, record.as_deref(), max, |line| {
+                println!("{line}")
+            })
+            .map_err(|e| e.to_string())?;
+            println!(
+                "stopped after {} cycles: {} overruns, {} inputs from {} clients",
+                summary.cycles, summary.overruns, summary.inputs, summary.clients
+            );
+            if let Some(r) = summary.recording {
+                println!("{r}");
+            }
+            Ok(())
+        }),
         Command::Demo {
             record,
             json,

@@ -1,0 +1,355 @@
+//! Reliability tests that start the real `selfmotion serve` binary and talk to it over iceoryx2.
+#![allow(clippy::needless_range_loop)] // index-heavy joint checks read best with indices
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+use selfmotion_kinematics::Chain;
+use selfmotion_server::StatusCode;
+use selfmotion_server::protocol::{HandMsg, OperatorInputMsg, RobotStateMsg};
+
+/// One server at a time: the timing assertions assume the loop has a core to itself.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+struct Server {
+    child: Child,
+    dir: PathBuf,
+    prefix: String,
+    output: std::thread::JoinHandle<String>,
+    _serial: std::sync::MutexGuard<'static, ()>,
+}
+
+impl Server {
+    fn start(tag: &str, extra: &[&str]) -> Server {
+        let guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+        let prefix = format!("selfmotion-test-{}-{tag}", std::process::id());
+        let dir = std::env::temp_dir().join(&prefix);
+        std::fs::create_dir_all(&dir).unwrap();
+        let config = dir.join("config.toml");
+        std::fs::write(
+            &config,
+            format!(
+                "backend = \"kinematic\"\n[loop]\nrealtime_priority = 0\nlock_memory = false\n[services]\ninput = \"{p}/input\"\nstate = \"{p}/state\"\nfeedback = \"{p}/feedback\"\njoint_command = \"{p}/cmd\"\njoint_state = \"{p}/js\"\nevent = \"{p}/event\"\n",
+                p = prefix
+            ),
+        )
+        .unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+            .arg("serve")
+            .arg("--config")
+            .arg(&config)
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait for the "serving" line.
+        let stdout = child.stdout.take().unwrap();
+        let mut lines = BufReader::new(stdout).lines();
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let line = lines.next().expect("server output").unwrap();
+            if line.starts_with("serving") {
+                break;
+            }
+            assert!(Instant::now() < deadline, "server did not start");
+        }
+        let output =
+            std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>().join("\n"));
+        Server {
+            child,
+            dir,
+            prefix,
+            output,
+            _serial: guard,
+        }
+    }
+
+    fn service(&self, what: &str) -> String {
+        format!("{}/{what}", self.prefix)
+    }
+
+    /// SIGTERM, then the exit status, the rest of stdout and stderr.
+    fn stop(self) -> (std::process::ExitStatus, String, String) {
+        unsafe { libc_kill(self.child.id() as i32, 15) };
+        let out = self.child.wait_with_output().unwrap();
+        let stdout = self.output.join().unwrap();
+        std::fs::remove_dir_all(&self.dir).ok();
+        (
+            out.status,
+            stdout,
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    }
+}
+
+unsafe extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+
+struct Client {
+    _node: Node<ipc::Service>,
+    input: iceoryx2::port::publisher::Publisher<ipc::Service, OperatorInputMsg, ()>,
+    state: iceoryx2::port::subscriber::Subscriber<ipc::Service, RobotStateMsg, ()>,
+}
+
+impl Client {
+    fn connect(server: &Server) -> Client {
+        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let input_service = node
+            .service_builder(&server.service("input").as_str().try_into().unwrap())
+            .publish_subscribe::<OperatorInputMsg>()
+            .open()
+            .unwrap();
+        let input = input_service.publisher_builder().create().unwrap();
+        let state = node
+            .service_builder(&server.service("state").as_str().try_into().unwrap())
+            .publish_subscribe::<RobotStateMsg>()
+            .open()
+            .unwrap()
+            .subscriber_builder()
+            .buffer_size(selfmotion_server::serve::STATE_BUFFER)
+            .create()
+            .unwrap();
+        Client {
+            _node: node,
+            input,
+            state,
+        }
+    }
+
+    fn send(&self, msg: OperatorInputMsg) {
+        self.input
+            .loan_uninit()
+            .unwrap()
+            .write_payload(msg)
+            .send()
+            .unwrap();
+    }
+
+    fn drain(&self) -> Vec<RobotStateMsg> {
+        let mut out = Vec::new();
+        while let Some(s) = self.state.receive().unwrap() {
+            out.push(*s.payload());
+        }
+        out
+    }
+}
+
+fn hand(x: f64, trigger: f64) -> HandMsg {
+    HandMsg {
+        position: [x, 0.0, 1.0],
+        orientation: [0.0, 0.0, 0.0, 1.0],
+        trigger,
+        grip: 0.0,
+        buttons: 0,
+        tracked: 1,
+    }
+}
+
+fn msg(seq: u64, right: HandMsg) -> OperatorInputMsg {
+    OperatorInputMsg {
+        seq,
+        timestamp: 0.0,
+        client_id: 1,
+        right,
+        left: HandMsg::ABSENT,
+        group: -1,
+        reserved: 0,
+    }
+}
+
+fn assert_inside_limits(states: &[RobotStateMsg]) {
+    let chain = Chain::iiwa7();
+    for s in states {
+        for i in 0..7 {
+            let l = chain.joints()[i].limits;
+            assert!(s.q_cmd[i].is_finite() && s.q_cmd[i] >= l.lower && s.q_cmd[i] <= l.upper);
+        }
+    }
+}
+
+#[test]
+fn client_at_1khz_sees_a_state_for_every_input_without_overruns() {
+    let server = Server::start("rate", &[]);
+    let client = Client::connect(&server);
+    let mut states = Vec::new();
+    let start = Instant::now();
+    let mut seq = 0;
+    while start.elapsed() < Duration::from_secs(4) {
+        seq += 1;
+        client.send(msg(seq, hand(0.3 + 1e-5 * seq as f64, 1.0)));
+        std::thread::sleep(Duration::from_micros(1000));
+        states.extend(client.drain());
+    }
+    std::thread::sleep(Duration::from_millis(20));
+    states.extend(client.drain());
+    let (status, _, stderr) = server.stop();
+    assert!(status.success(), "{stderr}");
+    // Every input is answered: the accepted sequence numbers in the states reach the last one sent.
+    let last = states.iter().map(|s| s.input_seq).max().unwrap();
+    assert!(last + 2 >= seq, "last acknowledged {last} of {seq}");
+    assert!(
+        states.iter().any(|s| s.mode == 1),
+        "end-effector mode engaged"
+    );
+    assert_eq!(
+        states.last().unwrap().overruns,
+        0,
+        "cycles over the 500 µs budget"
+    );
+    assert_inside_limits(&states);
+}
+
+#[test]
+fn bad_inputs_hold_the_arm_with_their_status_and_the_server_keeps_running() {
+    let server = Server::start("bad", &[]);
+    let client = Client::connect(&server);
+    let mut seq = 0;
+    let mut send = |m: &dyn Fn(u64) -> OperatorInputMsg| {
+        seq += 1;
+        client.send(m(seq));
+        std::thread::sleep(Duration::from_millis(5));
+        client.drain()
+    };
+    // Engage and move a little.
+    for _ in 0..20 {
+        send(&|s| msg(s, hand(0.3 + 0.001 * s as f64, 1.0)));
+    }
+    let expect = |states: Vec<RobotStateMsg>, code: StatusCode| {
+        assert!(
+            states
+                .iter()
+                .any(|s| s.status == code as u32 && s.mode == 0),
+            "no {code:?} in {:?}",
+            states.iter().map(|s| s.status).collect::<Vec<_>>()
+        );
+        assert_inside_limits(&states);
+    };
+    expect(
+        send(&|s| {
+            let mut m = msg(s, hand(0.3, 1.0));
+            m.right.position[0] = f64::NAN;
+            m
+        }),
+        StatusCode::InputNonFinite,
+    );
+    expect(
+        send(&|s| {
+            let mut m = msg(s, hand(0.3, 1.0));
+            m.right.position[2] = f64::INFINITY;
+            m
+        }),
+        StatusCode::InputNonFinite,
+    );
+    expect(
+        send(&|s| {
+            let mut m = msg(s, hand(0.3, 1.0));
+            m.right.orientation = [0.0; 4];
+            m
+        }),
+        StatusCode::InputBadQuaternion,
+    );
+    expect(
+        send(&|s| {
+            let mut m = msg(s, hand(0.3, 1.0));
+            m.right.orientation = [0.0, 0.0, 0.0, 2.0];
+            m
+        }),
+        StatusCode::InputBadQuaternion,
+    );
+    expect(
+        send(&|s| msg(s, hand(0.3, 5.0))),
+        StatusCode::InputTriggerOutOfRange,
+    );
+    expect(
+        send(&|s| {
+            let mut m = msg(s, hand(0.3, 1.0));
+            m.group = 9;
+            m
+        }),
+        StatusCode::InputUnknownGroup,
+    );
+    expect(
+        send(&|_| msg(1, hand(0.3, 1.0))),
+        StatusCode::InputStaleSequence,
+    );
+    // A burst of 10 000 inputs in one cycle.
+    let base = 1_000_000;
+    for k in 0..10_000 {
+        client.send(msg(base + k, hand(0.3, 1.0)));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    assert_inside_limits(&client.drain());
+    // No input for 1 s: timeout and hold.
+    std::thread::sleep(Duration::from_secs(1));
+    let states = client.drain();
+    assert!(
+        states
+            .last()
+            .is_some_and(|s| s.status == StatusCode::InputTimeout as u32 && s.mode == 0)
+    );
+    // A client that dies mid-stream (dropped without a goodbye) does not disturb the loop.
+    drop(client);
+    let client = Client::connect(&server);
+    std::thread::sleep(Duration::from_millis(100));
+    let states = client.drain();
+    assert!(
+        states.len() > 50,
+        "the loop kept publishing: {}",
+        states.len()
+    );
+    let (status, _, stderr) = server.stop();
+    assert!(status.success(), "{stderr}");
+}
+
+#[test]
+fn second_server_on_the_same_services_is_refused_clearly() {
+    let server = Server::start("twice", &[]);
+    let config = server.dir.join("config.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["serve", "--duration", "1", "--config"])
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("already running"), "{err}");
+    server.stop();
+}
+
+#[test]
+fn record_then_sigterm_gives_a_valid_mcap_with_matching_counts() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-serve-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("serve.mcap");
+    let server = Server::start("record", &["--record", path.to_str().unwrap()]);
+    let client = Client::connect(&server);
+    for seq in 1..=500 {
+        client.send(msg(seq, hand(0.3, 1.0)));
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    let (status, text, stderr) = server.stop();
+    assert!(status.success(), "{stderr}");
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("finalised file with a summary");
+    let stats = summary.stats.unwrap();
+    let mut per_topic = std::collections::BTreeMap::new();
+    for (id, count) in &stats.channel_message_counts {
+        per_topic.insert(summary.channels[id].topic.clone(), *count);
+    }
+    assert_eq!(per_topic["/input"], 500, "{text}");
+    assert_eq!(per_topic["/state"], per_topic["/feedback"]);
+    assert!(
+        text.contains(&format!("/state {}", per_topic["/state"])),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
