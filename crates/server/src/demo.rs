@@ -143,17 +143,18 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
                         clients_seen: 1,
                         ..Default::default()
                     };
-                    r.record(Record::Input {
+                    // Offline and faster than real time: wait for the writer rather than drop.
+                    r.record_waiting(Record::Input {
                         t: stats.t,
                         msg: OperatorInputMsg::from_input(input, 0),
                     });
-                    r.record(Record::State(RobotStateMsg::new(
+                    r.record_waiting(Record::State(RobotStateMsg::new(
                         out,
                         &measured,
                         chain.dof(),
                         &stats,
                     )));
-                    r.record(Record::Feedback(FeedbackMsg::new(out, &stats)));
+                    r.record_waiting(Record::Feedback(FeedbackMsg::new(out, &stats)));
                 }
                 measured
             },

@@ -146,6 +146,16 @@ impl Recorder {
         let _ = self.producer.push(record);
     }
 
+    /// Queues a record, waiting for room when the ring is full: for offline runs (the demo),
+    /// which go faster than real time and must not lose data. Never call it from the real-time loop.
+    pub fn record_waiting(&mut self, record: Record) {
+        let mut record = record;
+        while let Err(back) = self.producer.push_quietly(record) {
+            record = back;
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+
     /// Records dropped so far.
     pub fn dropped(&self) -> u64 {
         self.producer.dropped()

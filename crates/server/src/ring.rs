@@ -59,11 +59,18 @@ pub fn ring<T: Copy + Send>(capacity: usize) -> (Producer<T>, Consumer<T>) {
 impl<T: Copy + Send> Producer<T> {
     /// Appends a record; when the ring is full the record is dropped, counted, and returned.
     pub fn push(&mut self, value: T) -> Result<(), T> {
+        self.push_quietly(value).inspect_err(|_| {
+            self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+        })
+    }
+
+    /// Appends a record; when the ring is full it is returned without counting a drop (the
+    /// caller will try again).
+    pub fn push_quietly(&mut self, value: T) -> Result<(), T> {
         let s = &*self.shared;
         let head = s.head.load(Ordering::Relaxed);
         let tail = s.tail.load(Ordering::Acquire);
         if head.wrapping_sub(tail) == s.slots.len() {
-            s.dropped.fetch_add(1, Ordering::Relaxed);
             return Err(value);
         }
         // SAFETY: the slot at `head` is outside [tail, head): the consumer does not touch it.
