@@ -353,3 +353,32 @@ fn record_then_sigterm_gives_a_valid_mcap_with_matching_counts() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn recording_survives_a_killed_server_up_to_the_last_flushed_chunk() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-serve-kill-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("killed.mcap");
+    let mut server = Server::start("kill", &["--record", path.to_str().unwrap()]);
+    std::thread::sleep(selfmotion_server::recorder::FLUSH_INTERVAL * 4);
+    server.child.kill().unwrap(); // SIGKILL: no chance to finalise
+    server.child.wait().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(
+        mcap::Summary::read(&bytes)
+            .map(|s| s.is_none())
+            .unwrap_or(true),
+        "no footer after a crash"
+    );
+    let mut states = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        match m {
+            Ok(m) if m.channel.topic == "/state" => states += 1,
+            Ok(_) => {}
+            Err(_) => break, // the unfinished tail
+        }
+    }
+    assert!(states > 500, "only {states} states readable");
+    std::fs::remove_dir_all(&server.dir).ok();
+    std::fs::remove_dir_all(&dir).ok();
+}
