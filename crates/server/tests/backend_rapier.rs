@@ -44,7 +44,7 @@ fn starts_at_q0_and_simulated_flange_matches_fk_of_simulated_joints() {
         fk.translation.vector,
         simulated.translation.vector
     );
-    assert!((fk.rotation * simulated.rotation.inverse()).angle() < 1e-6);
+    assert!((fk.rotation.matrix() - simulated.rotation.matrix()).norm() < 1e-6);
 }
 
 #[test]

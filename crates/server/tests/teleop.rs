@@ -94,7 +94,8 @@ proptest! {
         }
         let goal = start.translation.vector + Vector3::new(dx, dy, dz);
         prop_assert!((out.flange.translation.vector - goal).norm() < 1e-4);
-        let rotation_error = (out.flange.rotation * start.rotation.inverse()).angle();
+        // Frobenius distance of the rotation matrices (acos-based angles lose precision near 0).
+        let rotation_error = (out.flange.rotation.matrix() - start.rotation.matrix()).norm();
         prop_assert!(rotation_error < 1e-4);
     }
 }
