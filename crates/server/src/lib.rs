@@ -11,6 +11,7 @@ pub mod demo;
 mod input;
 pub mod metrics;
 mod monitor;
+pub mod probe;
 pub mod protocol;
 pub mod recorder;
 pub mod ring;

@@ -382,3 +382,97 @@ fn recording_survives_a_killed_server_up_to_the_last_flushed_chunk() {
     std::fs::remove_dir_all(&server.dir).ok();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_client_process_killed_mid_stream_does_not_disturb_the_loop() {
+    let server = Server::start("killclient", &[]);
+    let observer = Client::connect(&server);
+    // The client is a separate process: `selfmotion probe` publishing at 1 kHz for a minute.
+    let mut client = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["probe", "--seconds", "60", "--client-id", "77", "--config"])
+        .arg(server.dir.join("config.toml"))
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the server follows the client, then kill it without a goodbye.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        std::thread::sleep(Duration::from_millis(50));
+        if observer
+            .drain()
+            .iter()
+            .any(|s| s.mode == 1 && s.clients_seen >= 1)
+        {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the client process never engaged the arm"
+        );
+    }
+    client.kill().unwrap(); // SIGKILL mid-stream
+    client.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(400));
+    let states = observer.drain();
+    assert!(
+        states.len() > 200,
+        "the loop kept running: {} states",
+        states.len()
+    );
+    let last = states.last().unwrap();
+    assert_eq!(
+        last.status,
+        StatusCode::InputTimeout as u32,
+        "holds after the client died"
+    );
+    assert_eq!(last.mode, 0);
+    assert_eq!(last.overruns, 0);
+    assert_inside_limits(&states);
+    let (status, _, stderr) = server.stop();
+    assert!(status.success(), "{stderr}");
+}
+
+#[test]
+fn probe_reports_acknowledged_inputs_and_latency() {
+    let server = Server::start("probe", &[]);
+    let out = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["probe", "--seconds", "1", "--config"])
+        .arg(server.dir.join("config.toml"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("server acknowledged up to #"), "{text}");
+    server.stop();
+}
+
+#[test]
+fn probe_without_a_server_says_so() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-noserver-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("config.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[services]\ninput = \"nosuch-{0}/input\"\nstate = \"nosuch-{0}/state\"\n",
+            std::process::id()
+        ),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["probe", "--seconds", "0.2", "--config"])
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no selfmotion server"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -51,6 +51,22 @@ enum Command {
         #[arg(long)]
         duration: Option<f64>,
     },
+    /// Smoke-test a running server: publish operator inputs (right clutch pressed, the hand moving
+    /// on a 2 cm circle) and report how many were acknowledged and the input → state latency.
+    Probe {
+        /// Configuration file (TOML) naming the services.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// How long to publish, seconds.
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f64,
+        /// Inputs per second.
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Client id to send.
+        #[arg(long, default_value_t = 1)]
+        client_id: u64,
+    },
     /// Print the robot model: joints, limits, groups, flange at the zero pose.
     Info {
         /// URDF file (default: the embedded iiwa 7).
@@ -135,6 +151,17 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { urdf, base, tip } => info(urdf, &base, &tip),
+        Command::Probe {
+            config,
+            seconds,
+            rate,
+            client_id,
+        } => load_config(config.as_ref()).and_then(|c| {
+            let report = selfmotion_server::probe::probe(&c.services, seconds, rate, client_id)
+                .map_err(|e| e.to_string())?;
+            println!("{report}");
+            Ok(())
+        }),
         Command::Serve {
             config,
             record,
