@@ -37,6 +37,37 @@ fn as_bytes(m: &OperatorInputMsg) -> &[u8] {
     }
 }
 
+type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>;
+type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
+
+fn publisher<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Publisher<T> {
+    node.service_builder(&name.try_into().unwrap())
+        .publish_subscribe::<T>()
+        .open_or_create()
+        .unwrap()
+        .publisher_builder()
+        .create()
+        .unwrap()
+}
+
+fn subscriber<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    buffer: usize,
+) -> Subscriber<T> {
+    node.service_builder(&name.try_into().unwrap())
+        .publish_subscribe::<T>()
+        .open_or_create()
+        .unwrap()
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .unwrap()
+}
+
 fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
     v.sort_by(|a, b| a.total_cmp(b));
     let p = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
@@ -45,22 +76,8 @@ fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
 
 fn echo_iceoryx2(prefix: &str) {
     let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
-    let ping = node
-        .service_builder(&format!("{prefix}/ping").as_str().try_into().unwrap())
-        .publish_subscribe::<OperatorInputMsg>()
-        .open_or_create()
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
-    let pong = node
-        .service_builder(&format!("{prefix}/pong").as_str().try_into().unwrap())
-        .publish_subscribe::<OperatorInputMsg>()
-        .open_or_create()
-        .unwrap()
-        .publisher_builder()
-        .create()
-        .unwrap();
+    let ping: Subscriber<OperatorInputMsg> = subscriber(&node, &format!("{prefix}/ping"), 1);
+    let pong: Publisher<OperatorInputMsg> = publisher(&node, &format!("{prefix}/pong"));
     let start = Instant::now();
     while start.elapsed() < Duration::from_secs(60) {
         if let Some(s) = ping.receive().unwrap() {
@@ -99,22 +116,8 @@ fn spawn_self(args: &[&str]) -> Child {
 fn round_trips(n: usize) -> (Vec<f64>, Vec<f64>) {
     let prefix = format!("selfmotion-bench-{}", std::process::id());
     let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
-    let ping = node
-        .service_builder(&format!("{prefix}/ping").as_str().try_into().unwrap())
-        .publish_subscribe::<OperatorInputMsg>()
-        .open_or_create()
-        .unwrap()
-        .publisher_builder()
-        .create()
-        .unwrap();
-    let pong = node
-        .service_builder(&format!("{prefix}/pong").as_str().try_into().unwrap())
-        .publish_subscribe::<OperatorInputMsg>()
-        .open_or_create()
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
+    let ping: Publisher<OperatorInputMsg> = publisher(&node, &format!("{prefix}/ping"));
+    let pong: Subscriber<OperatorInputMsg> = subscriber(&node, &format!("{prefix}/pong"), 1);
     let mut child = spawn_self(&["--echo-iceoryx2", &prefix]);
     std::thread::sleep(Duration::from_millis(300));
     let mut ipc_rtt = Vec::with_capacity(n);
@@ -189,23 +192,12 @@ fn through_server(seconds: f64) -> (Vec<f64>, Vec<f64>, u64) {
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
-    let input = node
-        .service_builder(&format!("{prefix}/input").as_str().try_into().unwrap())
-        .publish_subscribe::<OperatorInputMsg>()
-        .open()
-        .unwrap()
-        .publisher_builder()
-        .create()
-        .unwrap();
-    let state = node
-        .service_builder(&format!("{prefix}/state").as_str().try_into().unwrap())
-        .publish_subscribe::<RobotStateMsg>()
-        .open()
-        .unwrap()
-        .subscriber_builder()
-        .buffer_size(selfmotion_server::serve::STATE_BUFFER)
-        .create()
-        .unwrap();
+    let input: Publisher<OperatorInputMsg> = publisher(&node, &format!("{prefix}/input"));
+    let state: Subscriber<RobotStateMsg> = subscriber(
+        &node,
+        &format!("{prefix}/state"),
+        selfmotion_server::serve::STATE_BUFFER,
+    );
     let mut latency = Vec::new();
     let mut period_errors = Vec::new();
     let mut overruns = 0;

@@ -6,14 +6,14 @@ use std::path::Path;
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::backend::{Backend, BackendError, KinematicBackend, RapierBackend};
+use crate::backend::{Backend, BackendError};
 use crate::config::ConfigError;
 use crate::metrics::{MetricsError, trajectory_accuracy};
 use crate::protocol::{CycleStats, FeedbackMsg, OperatorInputMsg, RobotStateMsg};
-use crate::recorder::{Record, Recorder, RecorderError, RecordingSummary};
+use crate::recorder::{Record, RecorderError, RecordingSummary};
 use crate::scenario::Scenario;
 use crate::scripted::{OperatorScript, Strategy, run_trial};
-use crate::server_config::{BackendKind, ServerConfig};
+use crate::server_config::ServerConfig;
 use crate::teleop::Teleop;
 
 /// Why the demo could not run.
@@ -90,15 +90,7 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
         })?;
     let dt = config.period();
     let mut teleop = Teleop::new(chain.clone(), config.teleop.clone())?;
-    let mut recorder = match record {
-        Some(path) => Some(Recorder::start(
-            path,
-            &chain,
-            config.recording.ring_capacity,
-            config.recording.tf_every,
-        )?),
-        None => None,
-    };
+    let mut recorder = config.start_recorder(record, &chain)?;
     let script = OperatorScript::default();
     let mut conditions = Vec::new();
     let mut cycle = 0u64;
@@ -106,17 +98,9 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
         ("end_effector_only", Strategy::EndEffectorOnly),
         ("null_space_adjustment", Strategy::NullSpaceAdjust),
     ] {
-        let mut backend: Box<dyn Backend> = match config.backend {
-            BackendKind::Rapier => Box::new(RapierBackend::new(
-                &chain,
-                &scenario.q_start(),
-                &config.rapier(),
-            )?),
-            BackendKind::Kinematic => {
-                Box::new(KinematicBackend::new(&chain, &scenario.q_start(), dt))
-            }
-            BackendKind::External => return Err(DemoError::ExternalBackend),
-        };
+        let mut backend: Box<dyn Backend> = config
+            .simulated_backend(&chain, &scenario.q_start())?
+            .ok_or(DemoError::ExternalBackend)?;
         let mut failure = None;
         let result = run_trial(
             &mut teleop,

@@ -13,17 +13,14 @@ use thiserror::Error;
 
 use selfmotion_kinematics::Chain;
 
-use crate::backend::{
-    Backend, BackendError, ExternalBackend, ExternalLink, JointCommand, KinematicBackend,
-    RapierBackend,
-};
+use crate::backend::{Backend, BackendError, ExternalBackend, ExternalLink, JointCommand};
 use crate::config::ConfigError;
 use crate::input::OperatorInput;
 use crate::protocol::{
     CycleStats, FeedbackMsg, JointCommandMsg, JointStateMsg, OperatorInputMsg, RobotStateMsg,
 };
-use crate::recorder::{Record, Recorder, RecorderError, RecordingSummary};
-use crate::server_config::{BackendKind, ServerConfig};
+use crate::recorder::{Record, RecorderError, RecordingSummary};
+use crate::server_config::ServerConfig;
 use crate::teleop::{MeasuredState, Teleop};
 
 /// Why the server could not start or stopped with an error.
@@ -208,10 +205,9 @@ pub fn serve(
         .create()
         .map_err(ipc("event notifier"))?;
 
-    let mut backend: Box<dyn Backend> = match config.backend {
-        BackendKind::Rapier => Box::new(RapierBackend::new(&chain, &q0, &config.rapier())?),
-        BackendKind::Kinematic => Box::new(KinematicBackend::new(&chain, &q0, dt)),
-        BackendKind::External => {
+    let mut backend: Box<dyn Backend> = match config.simulated_backend(&chain, &q0)? {
+        Some(simulated) => simulated,
+        None => {
             let command = node
                 .service_builder(&name(&names.joint_command)?)
                 .publish_subscribe::<JointCommandMsg>()
@@ -237,15 +233,7 @@ pub fn serve(
             ))
         }
     };
-    let mut recorder = match record {
-        Some(path) => Some(Recorder::start(
-            path,
-            &chain,
-            config.recording.ring_capacity,
-            config.recording.tf_every,
-        )?),
-        None => None,
-    };
+    let mut recorder = config.start_recorder(record, &chain)?;
     let mut teleop = Teleop::new(chain.clone(), config.teleop.clone())?;
     for line in configure_realtime(
         config.loop_.realtime_priority,

@@ -6,8 +6,9 @@ use serde::Deserialize;
 
 use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP};
 
-use crate::backend::RapierConfig;
+use crate::backend::{Backend, BackendError, KinematicBackend, RapierBackend, RapierConfig};
 use crate::config::{ConfigError, TeleopConfig};
+use crate::recorder::{Recorder, RecorderError};
 use crate::scenario::Scenario;
 
 /// Which robot the server drives.
@@ -308,6 +309,39 @@ impl ServerConfig {
             });
         }
         Ok(q)
+    }
+
+    /// The configured simulated backend at `q0` (`None` for `external`, which needs the server's
+    /// iceoryx2 node).
+    pub fn simulated_backend(
+        &self,
+        chain: &Chain,
+        q0: &[f64],
+    ) -> Result<Option<Box<dyn Backend>>, BackendError> {
+        Ok(match self.backend {
+            BackendKind::Rapier => Some(Box::new(RapierBackend::new(chain, q0, &self.rapier())?)),
+            BackendKind::Kinematic => {
+                Some(Box::new(KinematicBackend::new(chain, q0, self.period())))
+            }
+            BackendKind::External => None,
+        })
+    }
+
+    /// A recorder to `path` with the configured ring and `/tf` rate, if a path is given.
+    pub fn start_recorder(
+        &self,
+        path: Option<&std::path::Path>,
+        chain: &Chain,
+    ) -> Result<Option<Recorder>, RecorderError> {
+        path.map(|p| {
+            Recorder::start(
+                p,
+                chain,
+                self.recording.ring_capacity,
+                self.recording.tf_every,
+            )
+        })
+        .transpose()
     }
 
     /// The simulation settings as a backend configuration.
