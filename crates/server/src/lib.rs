@@ -15,6 +15,7 @@ pub mod probe;
 pub mod protocol;
 pub mod recorder;
 pub mod ring;
+pub mod robot_sim;
 mod scenario;
 mod scripted;
 pub mod serve;

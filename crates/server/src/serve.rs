@@ -314,7 +314,7 @@ pub fn serve(
                 // The backend failed this cycle (an external robot went silent): flag the state so
                 // the core holds the arm until the robot answers again.
                 let mut s = backend.state();
-                s.collision = true;
+                s.backend_fault = true;
                 s
             }
         };

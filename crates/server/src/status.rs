@@ -38,6 +38,8 @@ pub enum StatusCode {
     InvalidPeriod = 31,
     /// The backend reports a collision: holding.
     Collision = 32,
+    /// The backend failed (an external robot sent no state within its timeout): holding.
+    BackendFault = 33,
 }
 
 impl StatusCode {
@@ -60,6 +62,7 @@ impl StatusCode {
             StatusCode::MeasuredStateInvalid => "measured_state_invalid",
             StatusCode::InvalidPeriod => "invalid_period",
             StatusCode::Collision => "collision",
+            StatusCode::BackendFault => "backend_fault",
         }
     }
 

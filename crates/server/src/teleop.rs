@@ -25,6 +25,8 @@ pub struct MeasuredState {
     pub t: f64,
     /// Whether links touch the ground or each other.
     pub collision: bool,
+    /// Whether the backend failed this period (an external robot went silent); the core holds.
+    pub backend_fault: bool,
 }
 
 impl MeasuredState {
@@ -39,6 +41,7 @@ impl MeasuredState {
             qd: JointVector::zeros(),
             t: 0.0,
             collision: false,
+            backend_fault: false,
         }
     }
 }
@@ -232,6 +235,8 @@ impl Teleop {
         }
         let status_before = if let Some(code) = refusal {
             Some(Status::of(code))
+        } else if measured.backend_fault {
+            Some(Status::of(StatusCode::BackendFault))
         } else if measured.collision {
             Some(Status::of(StatusCode::Collision))
         } else if self.last_input.is_none() {

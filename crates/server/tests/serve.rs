@@ -479,3 +479,81 @@ fn probe_without_a_server_says_so() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn external_backend_drives_a_robot_in_another_process_and_holds_when_it_dies() {
+    let server = Server::start("external", &["--backend", "external"]);
+    let mut robot = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args([
+            "robot-sim",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "60",
+            "--config",
+        ])
+        .arg(server.dir.join("config.toml"))
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let client = Client::connect(&server);
+    // Move the flange 5 cm towards the robot (the scenario's start pose is far forward): the
+    // measured joints, from the robot process, follow the command.
+    let mut seq = 0;
+    let mut followed = None;
+    let mut seen = None;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < deadline {
+        seq += 1;
+        client.send(msg(seq, hand(0.3 - (seq as f64 * 1e-4).min(0.05), 1.0)));
+        std::thread::sleep(Duration::from_millis(1));
+        let states = client.drain();
+        seen = states.last().copied().or(seen);
+        if let Some(s) = states.into_iter().rev().find(|s| s.mode == 1) {
+            let moved = (0..7)
+                .map(|i| (s.q_cmd[i] - s.q[i]).abs())
+                .fold(0.0, f64::max)
+                < 0.01
+                && seq > 600
+                && s.status == StatusCode::Ok as u32;
+            if moved {
+                followed = Some(s);
+                break;
+            }
+        }
+    }
+    let s = followed.unwrap_or_else(|| {
+        let last = seen;
+        panic!(
+            "the external robot did not follow: last (mode, status, max |q − q_cmd|) = {:?}",
+            last.map(|s| (
+                s.mode,
+                s.status,
+                (0..7)
+                    .map(|i| (s.q_cmd[i] - s.q[i]).abs())
+                    .fold(0.0, f64::max)
+            ))
+        )
+    });
+    assert!(
+        s.q.iter()
+            .zip(&s.q_cmd)
+            .take(7)
+            .all(|(a, b)| (a - b).abs() < 0.01)
+    );
+    // The robot process dies: after the external timeout the server holds with `backend_fault`.
+    robot.kill().unwrap();
+    robot.wait().unwrap();
+    for _ in 0..300 {
+        seq += 1;
+        client.send(msg(seq, hand(0.25, 1.0)));
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let states = client.drain();
+    let last = states.last().unwrap();
+    assert_eq!(last.status, StatusCode::BackendFault as u32);
+    assert_eq!(last.mode, 0);
+    assert_inside_limits(&states);
+    let (status, _, stderr) = server.stop();
+    assert!(status.success(), "{stderr}");
+}

@@ -67,6 +67,19 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         client_id: u64,
     },
+    /// Run a simulated robot as a separate process for `serve --backend external`: it reads the
+    /// joint command service and publishes the joint state.
+    RobotSim {
+        /// Configuration file (TOML): services, robot, rate; `backend` picks the simulation.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Simulation (default: rapier).
+        #[arg(long, value_enum)]
+        backend: Option<BackendKind>,
+        /// Stop after this many seconds (default: run until a signal).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
     /// Print the robot model: joints, limits, groups, flange at the zero pose.
     Info {
         /// URDF file (default: the embedded iiwa 7).
@@ -85,6 +98,16 @@ fn load_config(path: Option<&PathBuf>) -> Result<ServerConfig, String> {
     match path {
         Some(p) => ServerConfig::from_file(p).map_err(|e| e.to_string()),
         None => Ok(ServerConfig::default()),
+    }
+}
+
+fn duration_arg(duration: Option<f64>) -> Result<Option<std::time::Duration>, String> {
+    match duration {
+        Some(d) if d.is_finite() && d > 0.0 => Ok(Some(std::time::Duration::from_secs_f64(d))),
+        Some(d) => Err(format!(
+            "--duration {d} must be a positive number of seconds"
+        )),
+        None => Ok(None),
     }
 }
 
@@ -151,6 +174,22 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info { urdf, base, tip } => info(urdf, &base, &tip),
+        Command::RobotSim {
+            config,
+            backend,
+            duration,
+        } => load_config(config.as_ref()).and_then(|mut c| {
+            c.backend = backend.unwrap_or(BackendKind::Rapier);
+            let max = duration_arg(duration)?;
+            println!(
+                "robot-sim: {:?} arm on `{}` → `{}`",
+                c.backend, c.services.joint_command, c.services.joint_state
+            );
+            let periods =
+                selfmotion_server::robot_sim::robot_sim(&c, max).map_err(|e| e.to_string())?;
+            println!("robot-sim stopped after {periods} periods");
+            Ok(())
+        }),
         Command::Probe {
             config,
             seconds,
