@@ -144,11 +144,10 @@ pub fn probe(
             report.overruns = s.overruns;
             if s.input_seq > report.acknowledged {
                 let now = Instant::now();
-                for (seq, t) in sent_at
+                for (_, t) in sent_at
                     .iter()
                     .filter(|(q, _)| *q > report.acknowledged && *q <= s.input_seq)
                 {
-                    let _ = seq;
                     latencies.push((now - *t).as_secs_f64());
                 }
                 sent_at.retain(|(q, _)| *q > s.input_seq);

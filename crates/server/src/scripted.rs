@@ -107,7 +107,6 @@ pub fn run_trial(
     };
     let mut left_start: Option<f64> = None;
     let mut t = 0.0;
-    let mut last: Option<TeleopOutput> = None;
     while t < script.time_limit {
         t += dt;
         seq += 1;
@@ -203,8 +202,6 @@ pub fn run_trial(
                 }
             }
         }
-        last = Some(out);
     }
-    let _ = last;
     result
 }

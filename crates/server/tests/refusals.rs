@@ -151,5 +151,4 @@ fn measured_state_outside_limits_is_clamped_into_them() {
     q[3] = -3.0; // beyond A4's −120°
     let out = teleop.step(Some(&good(1)), &MeasuredState::at_rest(&q), DT);
     assert!(out.q_cmd[3] >= teleop.chain().lower()[3]);
-    let _: &Teleop = &teleop;
 }

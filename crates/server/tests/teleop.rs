@@ -339,7 +339,6 @@ fn halt_stops_exactly_at_the_limit_and_reports_it_red_with_one_pulse() {
     let mut m = MeasuredState::at_rest(&q0);
     let mut pulses = 0;
     let mut halted = None;
-    let base = Chain::iiwa7().flange_pose(&q0).unwrap().translation.vector;
     for seq in 1..3000u64 {
         // Pull the flange towards the shoulder: the elbow must fold.
         let s = seq as f64 * 1e-3;
@@ -371,7 +370,6 @@ fn halt_stops_exactly_at_the_limit_and_reports_it_red_with_one_pulse() {
     );
     assert_eq!(out.feedback.joints[j].color, BarColor::Red);
     assert_eq!(pulses, 1, "the pulse is edge-triggered");
-    let _ = base;
 }
 
 #[test]
