@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use selfmotion_server::{HandInput, MeasuredState, Mode, OperatorInput, StatusCode, Teleop};
+use selfmotion_server::{HandInput, MeasuredState, Mode, OperatorInput, StatusCode};
 
 /// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`.
 fn refused(bad: OperatorInput, expected: StatusCode) {
