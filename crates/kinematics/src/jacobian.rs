@@ -10,6 +10,21 @@ use crate::model::{Chain, MAX_DOF};
 /// degrees of freedom are zero.
 pub type JointVector = SVector<f64, MAX_DOF>;
 
+/// A joint vector from up to [`MAX_DOF`] values; the remaining entries are zero (values past
+/// `MAX_DOF` are ignored).
+///
+/// ```
+/// let v = selfmotion_kinematics::joint_vector(&[0.1, 0.2]);
+/// assert_eq!((v[1], v[2]), (0.2, 0.0));
+/// ```
+pub fn joint_vector(values: &[f64]) -> JointVector {
+    let mut v = JointVector::zeros();
+    for (d, s) in v.iter_mut().zip(values) {
+        *d = *s;
+    }
+    v
+}
+
 /// An `R × n` Jacobian held in fixed `R × MAX_DOF` storage (columns past `n` are zero).
 ///
 /// [`Jacobian`] (`R = 6`, linear rows first, then angular) and [`PositionJacobian`] (`R = 3`)

@@ -15,7 +15,7 @@ mod svd;
 pub use error::{GroupError, KinematicsError, ModelError};
 pub use frames::LinkFrames;
 pub use groups::{GroupVector, GroupVectors, JointGroup, JointGroups, MAX_GROUPS, MIN_GROUP_SHARE};
-pub use jacobian::{Jacobian, JacobianMatrix, JointVector, PositionJacobian};
+pub use jacobian::{Jacobian, JacobianMatrix, JointVector, PositionJacobian, joint_vector};
 pub use limits::{JointLimits, LimitSide};
 pub use model::{Chain, DEFAULT_BASE, DEFAULT_TIP, IIWA7_URDF, Joint, JointKind, MAX_DOF};
 pub use nalgebra;

@@ -3,7 +3,7 @@
 use crate::error::KinematicsError;
 use crate::frames::LinkFrames;
 use crate::groups::{GroupVectors, JointGroups};
-use crate::jacobian::{Jacobian, JointVector, PositionJacobian};
+use crate::jacobian::{Jacobian, JointVector, PositionJacobian, joint_vector};
 use crate::model::Chain;
 use crate::nullspace::NullSpace;
 use crate::svd::Decomposition;
@@ -62,8 +62,7 @@ impl KinematicsState {
     /// Recomputes everything at joint positions `q`.
     pub fn update(&mut self, chain: &Chain, q: &[f64]) -> Result<(), KinematicsError> {
         chain.link_frames(q, &mut self.frames)?;
-        self.q = JointVector::zeros();
-        self.q.as_mut_slice()[..q.len()].copy_from_slice(q);
+        self.q = joint_vector(q);
         self.jacobian = chain.jacobian_from_frames(&self.frames);
         self.position_jacobian = self.jacobian.position();
         self.svd = self.jacobian.decompose();

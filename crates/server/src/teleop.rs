@@ -2,7 +2,7 @@
 
 use nalgebra::{IsometryMatrix3, SVector, UnitQuaternion, Vector3, Vector6};
 use selfmotion_kinematics::{
-    Chain, Damping, JacobianMatrix, JointGroups, JointVector, KinematicsState,
+    Chain, Damping, JacobianMatrix, JointGroups, JointVector, KinematicsState, joint_vector,
 };
 
 use crate::config::{ConfigError, LimitPolicy, TeleopConfig, TwistMode};
@@ -32,12 +32,8 @@ pub struct MeasuredState {
 impl MeasuredState {
     /// A state at rest at joint positions `q` (at most [`MAX_DOF`](selfmotion_kinematics::MAX_DOF) values).
     pub fn at_rest(q: &[f64]) -> Self {
-        let mut v = JointVector::zeros();
-        for (d, s) in v.iter_mut().zip(q) {
-            *d = *s;
-        }
         MeasuredState {
-            q: v,
+            q: joint_vector(q),
             qd: JointVector::zeros(),
             t: 0.0,
             collision: false,

@@ -3,19 +3,13 @@
 
 use std::collections::VecDeque;
 
-use selfmotion_kinematics::{Chain, JointVector};
+use selfmotion_kinematics::{Chain, joint_vector};
 use selfmotion_server::MeasuredState;
 use selfmotion_server::backend::{
     Backend, BackendError, ExternalBackend, ExternalLink, JointCommand, KinematicBackend,
 };
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
-
-fn joints(q: &[f64]) -> JointVector {
-    let mut v = JointVector::zeros();
-    v.as_mut_slice()[..q.len()].copy_from_slice(q);
-    v
-}
 
 #[test]
 fn kinematic_backend_follows_within_velocity_limits_and_never_past_limits() {
@@ -26,7 +20,7 @@ fn kinematic_backend_follows_within_velocity_limits_and_never_past_limits() {
     goal[3] = -5.0; // beyond the limit
     let mut last = b.state();
     for _ in 0..2000 {
-        b.command(&joints(&goal)).unwrap();
+        b.command(&joint_vector(&goal)).unwrap();
         let s = b.advance().unwrap();
         for i in 0..7 {
             let l = chain.joints()[i].limits;
@@ -77,7 +71,7 @@ fn external_backend_publishes_commands_and_reads_states() {
     let mut goal = Q0;
     goal[1] += 0.1;
     for _ in 0..200 {
-        b.command(&joints(&goal)).unwrap();
+        b.command(&joint_vector(&goal)).unwrap();
         b.advance().unwrap();
     }
     assert!((b.state().q[1] - goal[1]).abs() < 1e-9);
@@ -115,7 +109,7 @@ fn external_backend_refuses_non_finite_commands_and_states() {
         }
     }
     let mut b = ExternalBackend::new(NanOnce(true), 7, MeasuredState::at_rest(&Q0), 0.001, 0.05);
-    let mut q = joints(&Q0);
+    let mut q = joint_vector(&Q0);
     q[6] = f64::INFINITY;
     assert_eq!(
         b.command(&q),

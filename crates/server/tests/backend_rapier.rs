@@ -1,19 +1,13 @@
 //! The rapier3d arm: tracking under gravity, limits, determinism, contact, URDF consistency.
 #![allow(clippy::needless_range_loop)] // index-heavy joint checks read best with indices
 
-use selfmotion_kinematics::{Chain, JointVector};
+use selfmotion_kinematics::{Chain, joint_vector};
 use selfmotion_server::backend::{Backend, RapierBackend, RapierConfig};
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
 fn arm(q0: &[f64]) -> RapierBackend {
     RapierBackend::new(&Chain::iiwa7(), q0, &RapierConfig::default()).unwrap()
-}
-
-fn joints(q: &[f64]) -> JointVector {
-    let mut v = JointVector::zeros();
-    v.as_mut_slice()[..q.len()].copy_from_slice(q);
-    v
 }
 
 #[test]
@@ -27,12 +21,12 @@ fn starts_at_q0_and_simulated_flange_matches_fk_of_simulated_joints() {
             sim.state().q[i]
         );
     }
-    sim.command(&joints(&Q0)).unwrap();
+    sim.command(&joint_vector(&Q0)).unwrap();
     for k in 0..500 {
         let mut q = Q0;
         q[0] += 0.3 * (k as f64 * 0.004).sin();
         q[3] += 0.2 * (k as f64 * 0.004).sin();
-        sim.command(&joints(&q)).unwrap();
+        sim.command(&joint_vector(&q)).unwrap();
         sim.advance().unwrap();
     }
     let state = sim.state();
@@ -52,12 +46,12 @@ fn holds_a_pose_and_follows_a_ramp_under_gravity_within_2_mrad() {
     let mut sim = arm(&Q0);
     // Hold: settle 0.5 s, then every joint within 2 mrad.
     for _ in 0..500 {
-        sim.command(&joints(&Q0)).unwrap();
+        sim.command(&joint_vector(&Q0)).unwrap();
         sim.advance().unwrap();
     }
     let mut worst_hold: f64 = 0.0;
     for _ in 0..500 {
-        sim.command(&joints(&Q0)).unwrap();
+        sim.command(&joint_vector(&Q0)).unwrap();
         let s = sim.advance().unwrap();
         for i in 0..7 {
             worst_hold = worst_hold.max((s.q[i] - Q0[i]).abs());
@@ -69,7 +63,7 @@ fn holds_a_pose_and_follows_a_ramp_under_gravity_within_2_mrad() {
     for k in 1..=1000 {
         let t = k as f64 * 0.001;
         let q: Vec<f64> = (0..7).map(|i| Q0[i] + sign[i] * 0.5 * t).collect();
-        sim.command(&joints(&q)).unwrap();
+        sim.command(&joint_vector(&q)).unwrap();
         let s = sim.advance().unwrap();
         if t > 0.2 {
             for i in 0..7 {
@@ -90,7 +84,7 @@ fn commanding_beyond_a_limit_never_drives_a_joint_past_it() {
     q[3] = -3.0; // A4 beyond −120°
     q[5] = 3.0; // A6 beyond +120°
     for _ in 0..3000 {
-        sim.command(&joints(&q)).unwrap();
+        sim.command(&joint_vector(&q)).unwrap();
         let s = sim.advance().unwrap();
         for i in 0..7 {
             let l = chain.joints()[i].limits;
@@ -114,7 +108,7 @@ fn same_command_sequence_gives_identical_states() {
         for k in 0..400 {
             let mut q = Q0;
             q[1] += 0.001 * k as f64;
-            sim.command(&joints(&q)).unwrap();
+            sim.command(&joint_vector(&q)).unwrap();
             out.push(sim.advance().unwrap());
         }
         out
@@ -137,7 +131,7 @@ fn flange_into_the_floor_reports_contact() {
     for k in 0..4000 {
         let a = (k as f64 / 3000.0).min(1.0);
         let q: Vec<f64> = (0..7).map(|i| Q0[i] + a * (target[i] - Q0[i])).collect();
-        sim.command(&joints(&q)).unwrap();
+        sim.command(&joint_vector(&q)).unwrap();
         if sim.advance().unwrap().collision {
             touched = sim.contact().map(|(a, b)| (a.to_owned(), b.to_owned()));
             break;
@@ -153,7 +147,7 @@ fn flange_into_the_floor_reports_contact() {
 #[test]
 fn non_finite_command_is_refused() {
     let mut sim = arm(&Q0);
-    let mut q = joints(&Q0);
+    let mut q = joint_vector(&Q0);
     q[2] = f64::NAN;
     assert!(sim.command(&q).is_err());
 }

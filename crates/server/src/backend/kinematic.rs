@@ -1,6 +1,6 @@
 //! Ideal position-controlled joints.
 
-use selfmotion_kinematics::{Chain, JointVector};
+use selfmotion_kinematics::{Chain, JointVector, joint_vector};
 
 use super::{Backend, BackendError, check_command};
 use crate::teleop::MeasuredState;
@@ -22,12 +22,7 @@ impl KinematicBackend {
     /// Joints of `chain` at `q0` (clamped into the limits), advancing by `dt` seconds.
     pub fn new(chain: &Chain, q0: &[f64], dt: f64) -> Self {
         let dof = chain.dof();
-        let pad = |v: &[f64]| {
-            let mut out = JointVector::zeros();
-            out.as_mut_slice()[..dof].copy_from_slice(v);
-            out
-        };
-        let (lower, upper) = (pad(chain.lower()), pad(chain.upper()));
+        let (lower, upper) = (joint_vector(chain.lower()), joint_vector(chain.upper()));
         let mut state = MeasuredState::at_rest(q0);
         for i in 0..dof {
             state.q[i] = state.q[i].clamp(lower[i], upper[i]);
@@ -35,7 +30,7 @@ impl KinematicBackend {
         KinematicBackend {
             lower,
             upper,
-            velocity: pad(chain.velocity_limits()),
+            velocity: joint_vector(chain.velocity_limits()),
             dof,
             dt,
             target: state.q,

@@ -5,7 +5,7 @@ use rapier3d::prelude::{
     ColliderBuilder, ColliderHandle, GenericJointBuilder, JointAxesMask, JointAxis, MassProperties,
     MotorModel, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
-use selfmotion_kinematics::{Chain, JointKind, JointVector, LinkFrames, MAX_DOF};
+use selfmotion_kinematics::{Chain, JointKind, JointVector, LinkFrames, MAX_DOF, joint_vector};
 
 use super::{Backend, BackendError, check_command};
 use crate::teleop::MeasuredState;
@@ -288,8 +288,7 @@ impl RapierBackend {
         multibody.forward_kinematics(&world.bodies, false);
         multibody.update_rigid_bodies(&mut world.bodies, true);
 
-        let mut target = JointVector::zeros();
-        target.as_mut_slice()[..dof].copy_from_slice(q0);
+        let target = joint_vector(q0);
         let mut backend = RapierBackend {
             world,
             joints,
