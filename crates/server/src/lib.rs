@@ -6,9 +6,11 @@
 #![warn(missing_docs)]
 
 pub mod backend;
+pub mod client;
 mod config;
 pub mod demo;
 mod input;
+pub mod log;
 pub mod metrics;
 mod monitor;
 pub mod probe;
@@ -20,6 +22,8 @@ mod scenario;
 mod scripted;
 pub mod serve;
 pub mod server_config;
+pub mod session;
+pub mod snapshot;
 mod status;
 mod switcher;
 mod teleop;

@@ -135,3 +135,99 @@ pub fn completion_time(
     }
     Ok(None)
 }
+
+/// Work done on the hand controller per sampling interval (thesis eq. 16, appendix A.3):
+/// `W_k = |m · (Δv_k/Δt_k) · Δs_k|` with `Δs_k = s_k − s_{k−1}`, `v_k = Δs_k/Δt_k` and
+/// `Δv_k = v_k − v_{k−1}` (the force `m·Δv/Δt` taken as constant along the straight step Δs, so
+/// `F·Δs` is a dot product). One value per sample from the third on; the effort of a trial is
+/// their sum ([`effort`]) and the thesis' "mean absolute work" their mean.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use selfmotion_server::metrics::effort_samples;
+/// // Constant velocity: no force, no work.
+/// let p: Vec<_> = (0..10).map(|i| Vector3::new(0.01 * i as f64, 0.0, 0.0)).collect();
+/// let t: Vec<_> = (0..10).map(|i| 0.01 * i as f64).collect();
+/// assert!(effort_samples(&p, &t, 0.2).unwrap().iter().all(|w| w.abs() < 1e-12));
+/// ```
+pub fn effort_samples(
+    positions: &[Vector3<f64>],
+    times: &[f64],
+    mass: f64,
+) -> Result<Vec<f64>, MetricsError> {
+    if positions.len() != times.len() {
+        return Err(MetricsError::InvalidPath(
+            "positions and times differ in length",
+        ));
+    }
+    if !(mass.is_finite() && mass > 0.0) {
+        return Err(MetricsError::InvalidParameter("mass"));
+    }
+    if positions.iter().any(|p| !p.iter().all(|v| v.is_finite()))
+        || times.iter().any(|t| !t.is_finite())
+    {
+        return Err(MetricsError::InvalidPath("non-finite sample"));
+    }
+    if times.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(MetricsError::InvalidPath("times must increase strictly"));
+    }
+    let mut work = Vec::with_capacity(positions.len().saturating_sub(2));
+    for k in 2..positions.len() {
+        let dt = times[k] - times[k - 1];
+        let ds = positions[k] - positions[k - 1];
+        let v = ds / dt;
+        let v_prev = (positions[k - 1] - positions[k - 2]) / (times[k - 1] - times[k - 2]);
+        work.push((mass * (v - v_prev) / dt).dot(&ds).abs());
+    }
+    Ok(work)
+}
+
+/// Effort of a trial: the total absolute work on the hand controller, Σ |m·(Δv/Δt)·Δs|, joules
+/// (see [`effort_samples`]).
+pub fn effort(positions: &[Vector3<f64>], times: &[f64], mass: f64) -> Result<f64, MetricsError> {
+    Ok(effort_samples(positions, times, mass)?.iter().sum())
+}
+
+/// Van der Laan acceptance scores of one questionnaire (van der Laan, Heino & de Waard 1997).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Acceptance {
+    /// Mean of items 1, 3, 5, 7, 9, −2..+2.
+    pub usefulness: f64,
+    /// Mean of items 2, 4, 6, 8, −2..+2.
+    pub satisfaction: f64,
+}
+
+/// Items (1-based) of the van der Laan scale whose positive word stands on the right.
+pub const VAN_DER_LAAN_MIRRORED: [usize; 3] = [3, 6, 8];
+
+/// Scores nine van der Laan answers. Each answer is the ticked box coded +2 (next to the left
+/// word, e.g. "Useful") … −2 (next to the right word, "Useless"), as on the form; items 3, 6 and 8
+/// have the positive word on the right ("Bad … Good") and are mirrored, so +2 is always the
+/// positive end. Usefulness is the mean of items 1, 3, 5, 7, 9, satisfaction of 2, 4, 6, 8.
+///
+/// ```
+/// use selfmotion_server::metrics::van_der_laan;
+/// // Every box next to the positive word: +2 on both scales.
+/// let a = van_der_laan(&[2.0, 2.0, -2.0, 2.0, 2.0, -2.0, 2.0, -2.0, 2.0]).unwrap();
+/// assert_eq!((a.usefulness, a.satisfaction), (2.0, 2.0));
+/// ```
+pub fn van_der_laan(answers: &[f64; 9]) -> Result<Acceptance, MetricsError> {
+    if answers
+        .iter()
+        .any(|a| !a.is_finite() || !(-2.0..=2.0).contains(a))
+    {
+        return Err(MetricsError::InvalidParameter("answers (each in −2..+2)"));
+    }
+    let score = |item: usize| {
+        let a = answers[item - 1];
+        if VAN_DER_LAAN_MIRRORED.contains(&item) {
+            -a
+        } else {
+            a
+        }
+    };
+    Ok(Acceptance {
+        usefulness: [1, 3, 5, 7, 9].iter().map(|&i| score(i)).sum::<f64>() / 5.0,
+        satisfaction: [2, 4, 6, 8].iter().map(|&i| score(i)).sum::<f64>() / 4.0,
+    })
+}

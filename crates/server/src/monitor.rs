@@ -23,6 +23,18 @@ pub enum JointState {
 }
 
 impl JointState {
+    /// The state with wire number `code` (as in the feedback message), if there is one.
+    pub fn from_code(code: u8) -> Option<JointState> {
+        [
+            JointState::Ok,
+            JointState::Near,
+            JointState::AtLower,
+            JointState::AtUpper,
+        ]
+        .into_iter()
+        .find(|s| *s as u8 == code)
+    }
+
     /// `"ok"`, `"near"`, `"lower_limit"` or `"upper_limit"`.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -45,6 +57,24 @@ pub enum BarColor {
     Red = 1,
     /// The arm is at a singularity.
     Magenta = 2,
+}
+
+impl BarColor {
+    /// `"green"`, `"red"` or `"magenta"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BarColor::Green => "green",
+            BarColor::Red => "red",
+            BarColor::Magenta => "magenta",
+        }
+    }
+
+    /// The colour with wire number `code` (as in the feedback message), if there is one.
+    pub fn from_code(code: u8) -> Option<BarColor> {
+        [BarColor::Green, BarColor::Red, BarColor::Magenta]
+            .into_iter()
+            .find(|c| *c as u8 == code)
+    }
 }
 
 /// Which hand a haptic pulse is for.

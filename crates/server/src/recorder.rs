@@ -27,6 +27,9 @@ use crate::ring::{Consumer, Producer, ring};
 /// How often the writer flushes a chunk to disk at the latest.
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
 
+/// Name of the MCAP metadata record with the caller's key/value pairs (study, participant, …).
+pub const SESSION_METADATA: &str = "selfmotion.session";
+
 /// One record the loop hands to the writer.
 // Fixed-size, unboxed on purpose: the real-time loop must not allocate to record.
 #[allow(clippy::large_enum_variant)]
@@ -120,6 +123,18 @@ impl Recorder {
         capacity: usize,
         tf_every: u64,
     ) -> Result<Self, RecorderError> {
+        Self::start_with_metadata(path, chain, capacity, tf_every, &BTreeMap::new())
+    }
+
+    /// As [`Recorder::start`], and writes `metadata` (participant, condition, trial, …) as the
+    /// MCAP metadata record [`SESSION_METADATA`] when it is not empty.
+    pub fn start_with_metadata(
+        path: &Path,
+        chain: &Chain,
+        capacity: usize,
+        tf_every: u64,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<Self, RecorderError> {
         let file = File::create(path).map_err(|source| RecorderError::Create {
             path: path.to_owned(),
             source,
@@ -130,6 +145,15 @@ impl Recorder {
             tf_every.max(1),
             path.to_owned(),
         )?;
+        if !metadata.is_empty() {
+            writer
+                .mcap
+                .write_metadata(&mcap::records::Metadata {
+                    name: SESSION_METADATA.into(),
+                    metadata: metadata.clone(),
+                })
+                .map_err(mcap_err)?;
+        }
         let (producer, mut consumer) = ring::<Record>(capacity);
         let thread = std::thread::Builder::new()
             .name("selfmotion-recorder".into())

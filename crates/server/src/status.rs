@@ -43,6 +43,32 @@ pub enum StatusCode {
 }
 
 impl StatusCode {
+    /// Every code, in numeric order.
+    pub const ALL: [StatusCode; 17] = [
+        StatusCode::Ok,
+        StatusCode::NoInput,
+        StatusCode::InputTimeout,
+        StatusCode::InputNonFinite,
+        StatusCode::InputBadQuaternion,
+        StatusCode::InputTriggerOutOfRange,
+        StatusCode::InputUnknownGroup,
+        StatusCode::InputStaleSequence,
+        StatusCode::NoGroupSelected,
+        StatusCode::HaltJointLimit,
+        StatusCode::HaltSingularity,
+        StatusCode::JointLimitActive,
+        StatusCode::SingularityDamped,
+        StatusCode::MeasuredStateInvalid,
+        StatusCode::InvalidPeriod,
+        StatusCode::Collision,
+        StatusCode::BackendFault,
+    ];
+
+    /// The code with wire number `code` (as in the state message), if there is one.
+    pub fn from_code(code: u32) -> Option<StatusCode> {
+        StatusCode::ALL.into_iter().find(|c| *c as u32 == code)
+    }
+
     /// The snake-case name used on the wire, in logs and in Python (`"ok"`, `"input_timeout"`, …).
     pub fn as_str(self) -> &'static str {
         match self {

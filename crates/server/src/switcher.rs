@@ -26,6 +26,13 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The mode with wire number `code` (as in the state message), if there is one.
+    pub fn from_code(code: u32) -> Option<Mode> {
+        [Mode::Hold, Mode::EndEffector, Mode::NullSpace]
+            .into_iter()
+            .find(|m| *m as u32 == code)
+    }
+
     /// `"hold"`, `"end_effector"` or `"null_space"`.
     pub fn as_str(self) -> &'static str {
         match self {

@@ -1,0 +1,76 @@
+//! `selfmotion.Client`: an operator client of a running `selfmotion serve`.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use pyo3::prelude::*;
+use selfmotion_server::client::Client;
+
+use crate::errors::{self, value_error};
+use crate::session::{PyFeedback, PyState, group, hand, load_config};
+
+/// A live connection to a server's iceoryx2 services.
+#[pyclass(name = "Client", module = "selfmotion._native", unsendable)]
+pub struct PyClient {
+    inner: Client,
+}
+
+#[pymethods]
+impl PyClient {
+    #[new]
+    #[pyo3(signature = (timeout=1.0, config=None, *, config_toml=None))]
+    fn new(timeout: f64, config: Option<PathBuf>, config_toml: Option<&str>) -> PyResult<Self> {
+        if !(timeout.is_finite() && timeout > 0.0 && timeout <= 3600.0) {
+            return Err(value_error("timeout", format!("must lie in (0, 3600] s, got {timeout}")));
+        }
+        let cfg = load_config(config, config_toml)?;
+        let chain = cfg.chain().map_err(errors::config)?;
+        let inner = Client::connect(&cfg.services, Duration::from_secs_f64(timeout), chain)
+            .map_err(errors::client)?;
+        Ok(PyClient { inner })
+    }
+
+    #[pyo3(signature = (right=None, left=None, group=None))]
+    fn send(
+        &mut self,
+        right: Option<&Bound<'_, PyAny>>,
+        left: Option<&Bound<'_, PyAny>>,
+        group: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<u64> {
+        let right = hand(right, "right")?;
+        let left = hand(left, "left")?;
+        let group = self::group(group)?;
+        self.inner.send(right, left, group).map_err(errors::client)
+    }
+
+    fn state(&mut self) -> PyResult<PyState> {
+        let inner = self.inner.state().map_err(errors::client)?;
+        Ok(PyState { inner })
+    }
+
+    fn feedback(&mut self) -> PyResult<PyFeedback> {
+        let inner = self.inner.feedback().map_err(errors::client)?;
+        Ok(PyFeedback { inner })
+    }
+
+    #[getter]
+    fn client_id(&self) -> u64 {
+        self.inner.client_id()
+    }
+
+    #[getter]
+    fn dof(&self) -> usize {
+        self.inner.chain().dof()
+    }
+
+    fn close(&mut self) {}
+
+    fn __enter__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    #[pyo3(signature = (*_args))]
+    fn __exit__(&mut self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
+        false
+    }
+}

@@ -1,0 +1,154 @@
+//! Python bindings of selfmotion: conversions and error mapping only; the logic lives in
+//! `selfmotion-kinematics` and `selfmotion-server`. Imported as `selfmotion._native` by the
+//! `selfmotion` package (`python/selfmotion`), whose `.pyi` stubs document the interface.
+
+mod client;
+mod conv;
+mod errors;
+mod kinematics;
+mod session;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use selfmotion_server::{log, metrics, protocol};
+
+use conv::{array1, array2, floats, point, points};
+
+/// Reads an MCAP recording: `({topic: (log_time_ns, {column: values})}, metadata, truncated)`.
+#[pyfunction]
+#[pyo3(signature = (path, topics=None))]
+fn read_log<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    topics: Option<Vec<String>>,
+) -> PyResult<(Bound<'py, PyDict>, BTreeMap<String, BTreeMap<String, String>>, bool)> {
+    let topics = topics.unwrap_or_default();
+    let names: Vec<&str> = topics.iter().map(String::as_str).collect();
+    let log = log::read_log(&path, &names).map_err(errors::log)?;
+    let channels = PyDict::new(py);
+    for (topic, table) in &log.channels {
+        let columns = PyDict::new(py);
+        for (name, values) in &table.columns {
+            columns.set_item(name, array1(py, values))?;
+        }
+        let times: Vec<i64> = table.log_time.iter().map(|&t| t as i64).collect();
+        channels.set_item(topic, (PyArray1::from_vec(py, times), columns))?;
+    }
+    Ok((channels, log.metadata, log.truncated))
+}
+
+/// Trajectory accuracy: `(value, barycentres (planes, 3) with NaN rows, errors (planes,), empty)`.
+#[pyfunction]
+fn trajectory_accuracy<'py>(
+    py: Python<'py>,
+    path: &Bound<'py, PyAny>,
+    start: &Bound<'py, PyAny>,
+    end: &Bound<'py, PyAny>,
+    planes: usize,
+    tolerance: f64,
+) -> PyResult<(f64, Bound<'py, PyAny>, Bound<'py, PyArray1<f64>>, Vec<usize>)> {
+    let path = points(path, "path")?;
+    let ta = metrics::trajectory_accuracy(&path, &point(start, "start")?, &point(end, "end")?, planes, tolerance)
+        .map_err(errors::metrics)?;
+    let mut bary = Vec::with_capacity(planes * 3);
+    for b in &ta.barycentres {
+        match b {
+            Some(b) => bary.extend_from_slice(b.as_slice()),
+            None => bary.extend_from_slice(&[f64::NAN; 3]),
+        }
+    }
+    let errs: Vec<f64> = ta.errors.iter().map(|e| e.unwrap_or(f64::NAN)).collect();
+    Ok((ta.value, array2(py, ta.barycentres.len(), 3, bary)?, array1(py, &errs), ta.empty_planes))
+}
+
+/// Completion time, s, or `None` if the path never reaches the end sphere.
+#[pyfunction]
+fn completion_time(
+    path: &Bound<'_, PyAny>,
+    times: &Bound<'_, PyAny>,
+    start: &Bound<'_, PyAny>,
+    end: &Bound<'_, PyAny>,
+    radius: f64,
+) -> PyResult<Option<f64>> {
+    let path = points(path, "path")?;
+    let (times, _) = floats(times, "times", &[None])?;
+    metrics::completion_time(&path, &times, &point(start, "start")?, &point(end, "end")?, radius)
+        .map_err(errors::metrics)
+}
+
+/// Work per sampling interval on the hand controller (eq. 16), J.
+#[pyfunction]
+fn effort_samples<'py>(
+    py: Python<'py>,
+    positions: &Bound<'py, PyAny>,
+    times: &Bound<'py, PyAny>,
+    mass: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let positions = points(positions, "device_positions")?;
+    let (times, _) = floats(times, "times", &[None])?;
+    let w = metrics::effort_samples(&positions, &times, mass).map_err(errors::metrics)?;
+    Ok(array1(py, &w))
+}
+
+/// Van der Laan usefulness and satisfaction of nine answers.
+#[pyfunction]
+fn van_der_laan(answers: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+    let (a, _) = floats(answers, "answers", &[Some(9)])?;
+    let a: [f64; 9] = a.try_into().expect("shape checked");
+    let r = metrics::van_der_laan(&a).map_err(errors::metrics)?;
+    Ok((r.usefulness, r.satisfaction))
+}
+
+/// Layouts of the iceoryx2 messages: `[(name, type_name, size, align, [(field, offset, size)])]`.
+#[pyfunction]
+fn message_layouts() -> Vec<(String, String, usize, usize, Vec<(String, usize, usize)>)> {
+    protocol::layouts()
+        .into_iter()
+        .map(|l| {
+            (
+                l.name.to_owned(),
+                l.type_name.to_owned(),
+                l.size,
+                l.align,
+                l.fields
+                    .iter()
+                    .map(|f| (f.name.to_owned(), f.offset, f.size))
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// Status codes: `{name: number}`.
+#[pyfunction]
+fn status_codes() -> BTreeMap<&'static str, u32> {
+    selfmotion_server::StatusCode::ALL
+        .iter()
+        .map(|c| (c.as_str(), *c as u32))
+        .collect()
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<kinematics::PyKinematics>()?;
+    m.add_class::<session::PyHand>()?;
+    m.add_class::<session::PyState>()?;
+    m.add_class::<session::PyFeedback>()?;
+    m.add_class::<session::PySession>()?;
+    m.add_class::<client::PyClient>()?;
+    m.add_function(wrap_pyfunction!(read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(trajectory_accuracy, m)?)?;
+    m.add_function(wrap_pyfunction!(completion_time, m)?)?;
+    m.add_function(wrap_pyfunction!(effort_samples, m)?)?;
+    m.add_function(wrap_pyfunction!(van_der_laan, m)?)?;
+    m.add_function(wrap_pyfunction!(message_layouts, m)?)?;
+    m.add_function(wrap_pyfunction!(status_codes, m)?)?;
+    m.add("IIWA7_URDF", selfmotion_kinematics::IIWA7_URDF)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

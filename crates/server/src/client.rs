@@ -1,0 +1,271 @@
+//! An operator client of a running `selfmotion serve`: publishes operator inputs and reads the
+//! latest state and feedback over iceoryx2 (used by the Python package and the console gateway).
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use selfmotion_kinematics::Chain;
+use thiserror::Error;
+
+use crate::input::{HandInput, OperatorInput};
+use crate::protocol::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
+use crate::server_config::ServiceNames;
+use crate::snapshot::{FeedbackView, Snapshot, SnapshotError};
+
+/// How many of the newest states and feedbacks a client keeps queued between two reads.
+const CLIENT_BUFFER: usize = 16;
+
+/// How often a waiting read polls, a compromise between latency and CPU.
+const POLL: Duration = Duration::from_micros(200);
+
+/// Why a client call failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ClientError {
+    /// No server answered within the timeout.
+    #[error("no answer from a selfmotion server on `{service}` within {timeout:.3} s")]
+    Timeout {
+        /// The service waited on.
+        service: String,
+        /// The timeout, s.
+        timeout: f64,
+    },
+    /// A bad argument.
+    #[error("invalid argument `{name}`: {reason}")]
+    InvalidArgument {
+        /// The argument.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The server's state does not fit this client's robot model.
+    #[error(transparent)]
+    Snapshot(#[from] SnapshotError),
+    /// iceoryx2 failed.
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+}
+
+fn ipc<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> ClientError {
+    move |e| ClientError::Ipc(format!("{what}: {e:?}"))
+}
+
+/// A connected operator client.
+pub struct Client {
+    // Field order is drop order: ports before the node that owns them.
+    input: Publisher<ipc::Service, OperatorInputMsg, ()>,
+    state: Subscriber<ipc::Service, RobotStateMsg, ()>,
+    feedback: Subscriber<ipc::Service, FeedbackMsg, ()>,
+    _node: Node<ipc::Service>,
+    services: ServiceNames,
+    chain: Chain,
+    timeout: Duration,
+    client_id: u64,
+    seq: u64,
+    epoch: Instant,
+    last_state: Option<RobotStateMsg>,
+    last_feedback: Option<FeedbackMsg>,
+    fresh_state: bool,
+    fresh_feedback: bool,
+}
+
+impl std::fmt::Debug for Client {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Client")
+            .field("client_id", &self.client_id)
+            .field("seq", &self.seq)
+            .field("input", &self.services.input)
+            .finish()
+    }
+}
+
+impl Client {
+    /// Connects to the services `services`, waiting up to `timeout` for the server to create
+    /// them. `chain` is the server's robot model (for the measured flange pose).
+    pub fn connect(
+        services: &ServiceNames,
+        timeout: Duration,
+        chain: Chain,
+    ) -> Result<Client, ClientError> {
+        if timeout.is_zero() {
+            return Err(ClientError::InvalidArgument {
+                name: "timeout",
+                reason: "must be positive".into(),
+            });
+        }
+        set_log_level(LogLevel::Error);
+        let node = NodeBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(ipc("node"))?;
+        let start = Instant::now();
+        let name = |s: &str| -> Result<ServiceName, ClientError> {
+            s.try_into().map_err(ipc("service name"))
+        };
+        let input_name = name(&services.input)?;
+        let state_name = name(&services.state)?;
+        let feedback_name = name(&services.feedback)?;
+        // The server creates the services; wait for all three to exist.
+        let (input, state, feedback) = loop {
+            let opened = (
+                node.service_builder(&input_name)
+                    .publish_subscribe::<OperatorInputMsg>()
+                    .open(),
+                node.service_builder(&state_name)
+                    .publish_subscribe::<RobotStateMsg>()
+                    .open(),
+                node.service_builder(&feedback_name)
+                    .publish_subscribe::<FeedbackMsg>()
+                    .open(),
+            );
+            if let (Ok(i), Ok(s), Ok(f)) = opened {
+                break (i, s, f);
+            }
+            if start.elapsed() >= timeout {
+                return Err(ClientError::Timeout {
+                    service: services.input.clone(),
+                    timeout: timeout.as_secs_f64(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let input = input
+            .publisher_builder()
+            .create()
+            .map_err(ipc("input publisher (too many clients?)"))?;
+        let state = state
+            .subscriber_builder()
+            .buffer_size(CLIENT_BUFFER)
+            .create()
+            .map_err(ipc("state subscriber"))?;
+        let feedback = feedback
+            .subscriber_builder()
+            .buffer_size(CLIENT_BUFFER)
+            .create()
+            .map_err(ipc("feedback subscriber"))?;
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        Ok(Client {
+            input,
+            state,
+            feedback,
+            _node: node,
+            services: services.clone(),
+            chain,
+            timeout,
+            client_id: (u64::from(std::process::id()) << 32) | u64::from(nanos),
+            seq: 0,
+            epoch: Instant::now(),
+            last_state: None,
+            last_feedback: None,
+            fresh_state: false,
+            fresh_feedback: false,
+        })
+    }
+
+    /// This client's id on the wire.
+    pub fn client_id(&self) -> u64 {
+        self.client_id
+    }
+
+    /// The robot model states are decoded with.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// Publishes one operator input (a `None` hand is untracked; `group` 0-based) and returns
+    /// its sequence number. The server validates it; a refusal shows in the next state's status.
+    pub fn send(
+        &mut self,
+        right: Option<HandInput>,
+        left: Option<HandInput>,
+        group: Option<usize>,
+    ) -> Result<u64, ClientError> {
+        self.seq += 1;
+        let input = OperatorInput {
+            seq: self.seq,
+            timestamp: self.epoch.elapsed().as_secs_f64(),
+            right: right.unwrap_or(HandInput::ABSENT),
+            left: left.unwrap_or(HandInput::ABSENT),
+            group,
+        };
+        self.send_message(OperatorInputMsg::from_input(&input, self.client_id))?;
+        Ok(self.seq)
+    }
+
+    /// Publishes a prepared input message as it is (the console gateway relays through this).
+    pub fn send_message(&mut self, msg: OperatorInputMsg) -> Result<(), ClientError> {
+        let sample = self.input.loan_uninit().map_err(ipc("loan"))?;
+        sample.write_payload(msg).send().map_err(ipc("send"))?;
+        Ok(())
+    }
+
+    /// Takes every queued state and feedback, keeping the newest of each.
+    pub fn poll(&mut self) -> Result<(), ClientError> {
+        while let Some(s) = self.state.receive().map_err(ipc("receive state"))? {
+            self.last_state = Some(*s.payload());
+            self.fresh_state = true;
+        }
+        while let Some(f) = self.feedback.receive().map_err(ipc("receive feedback"))? {
+            self.last_feedback = Some(*f.payload());
+            self.fresh_feedback = true;
+        }
+        Ok(())
+    }
+
+    /// Waits up to the timeout for a state newer than the last one returned.
+    pub fn wait_state(&mut self) -> Result<RobotStateMsg, ClientError> {
+        let start = Instant::now();
+        loop {
+            self.poll()?;
+            if let (true, Some(s)) = (self.fresh_state, self.last_state) {
+                self.fresh_state = false;
+                return Ok(s);
+            }
+            if start.elapsed() >= self.timeout {
+                return Err(ClientError::Timeout {
+                    service: self.services.state.clone(),
+                    timeout: self.timeout.as_secs_f64(),
+                });
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// The newest state, decoded (waits up to the timeout for one newer than the last).
+    pub fn state(&mut self) -> Result<Snapshot, ClientError> {
+        let state = self.wait_state()?;
+        Ok(Snapshot::from_messages(
+            &state,
+            self.last_feedback.as_ref(),
+            &self.chain,
+        )?)
+    }
+
+    /// Waits up to the timeout for a feedback message newer than the last one returned.
+    pub fn feedback_message(&mut self) -> Result<FeedbackMsg, ClientError> {
+        let start = Instant::now();
+        loop {
+            self.poll()?;
+            if let (true, Some(f)) = (self.fresh_feedback, self.last_feedback) {
+                self.fresh_feedback = false;
+                return Ok(f);
+            }
+            if start.elapsed() >= self.timeout {
+                return Err(ClientError::Timeout {
+                    service: self.services.feedback.clone(),
+                    timeout: self.timeout.as_secs_f64(),
+                });
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// The newest operator feedback, decoded.
+    pub fn feedback(&mut self) -> Result<FeedbackView, ClientError> {
+        self.feedback_message().map(|f| FeedbackView::from_message(&f))
+    }
+}

@@ -1,0 +1,290 @@
+//! An offline session: the full control core and a simulated backend stepped in-process,
+//! deterministically, one control period per [`Session::step`] — for scripts, studies and tests.
+//!
+//! ```
+//! use selfmotion_server::HandInput;
+//! use selfmotion_server::server_config::{BackendKind, ServerConfig};
+//! use selfmotion_server::session::SessionBuilder;
+//!
+//! let mut config = ServerConfig::default();
+//! config.backend = BackendKind::Kinematic;
+//! let mut session = SessionBuilder::new(config).build().unwrap();
+//! let hand = HandInput::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 1.0);
+//! let first = session.step(Some(hand), None, None, 1).unwrap();
+//! let moved = HandInput::at([0.3, -0.2, 1.05], [0.0, 0.0, 0.0, 1.0], 1.0);
+//! let last = session.step(Some(moved), None, None, 500).unwrap();
+//! let dz = last.flange.translation.z - first.flange.translation.z;
+//! assert!((dz - 0.05).abs() < 1e-3);
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use selfmotion_kinematics::Chain;
+use thiserror::Error;
+
+use crate::backend::{Backend, BackendError};
+use crate::config::ConfigError;
+use crate::input::{HandInput, OperatorInput};
+use crate::protocol::{CycleStats, FeedbackMsg, OperatorInputMsg, RobotStateMsg};
+use crate::recorder::{Record, Recorder, RecorderError, RecordingSummary};
+use crate::server_config::ServerConfig;
+use crate::snapshot::{FeedbackView, Snapshot, SnapshotError};
+use crate::teleop::Teleop;
+
+/// The most periods one [`Session::step`] call may advance.
+pub const MAX_PERIODS_PER_STEP: usize = 1_000_000;
+
+/// Why a session could not be built or stepped.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum SessionError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The backend could not be built or failed.
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    /// The recording failed.
+    #[error(transparent)]
+    Recorder(#[from] RecorderError),
+    /// A state could not be decoded (a bug if it happens here).
+    #[error(transparent)]
+    Snapshot(#[from] SnapshotError),
+    /// `backend = "external"` needs a running server; sessions simulate.
+    #[error("a session simulates the robot: use backend \"kinematic\" or \"rapier\"")]
+    ExternalBackend,
+    /// A bad argument.
+    #[error("invalid argument `{name}`: {reason}")]
+    InvalidArgument {
+        /// The argument.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The session was finished.
+    #[error("the session is finished")]
+    Finished,
+}
+
+/// Builds a [`Session`].
+#[derive(Debug, Clone)]
+pub struct SessionBuilder {
+    config: ServerConfig,
+    q0: Option<Vec<f64>>,
+    record: Option<PathBuf>,
+    metadata: BTreeMap<String, String>,
+}
+
+impl SessionBuilder {
+    /// A session with `config` (backend, robot, teleop, simulation and loop rate are used).
+    pub fn new(config: ServerConfig) -> Self {
+        SessionBuilder {
+            config,
+            q0: None,
+            record: None,
+            metadata: BTreeMap::new(),
+        }
+    }
+
+    /// Start joint positions, rad (default: the configuration's start).
+    pub fn q0(mut self, q0: Vec<f64>) -> Self {
+        self.q0 = Some(q0);
+        self
+    }
+
+    /// Records every period to an MCAP file at `path`.
+    pub fn record(mut self, path: impl Into<PathBuf>) -> Self {
+        self.record = Some(path.into());
+        self
+    }
+
+    /// Adds a key/value pair to the recording's `selfmotion.session` metadata record.
+    pub fn metadata(mut self, key: impl Into<String>, value: impl Into<String>) -> Self {
+        self.metadata.insert(key.into(), value.into());
+        self
+    }
+
+    /// Builds the robot model, the core and the backend, and opens the recording.
+    pub fn build(self) -> Result<Session, SessionError> {
+        let chain = self.config.chain()?;
+        let q0 = match self.q0 {
+            Some(q) => {
+                if q.len() != chain.dof() {
+                    return Err(SessionError::InvalidArgument {
+                        name: "q0",
+                        reason: format!("needs {} values, got {}", chain.dof(), q.len()),
+                    });
+                }
+                for (i, (v, j)) in q.iter().zip(chain.joints()).enumerate() {
+                    if !v.is_finite() || *v < j.limits.lower || *v > j.limits.upper {
+                        return Err(SessionError::InvalidArgument {
+                            name: "q0",
+                            reason: format!(
+                                "joint {i} = {v} rad is not within its limits [{}, {}]",
+                                j.limits.lower, j.limits.upper
+                            ),
+                        });
+                    }
+                }
+                q
+            }
+            None => self.config.q_start(&chain)?,
+        };
+        let teleop = Teleop::new(chain.clone(), self.config.teleop.clone())?;
+        let backend = self
+            .config
+            .simulated_backend(&chain, &q0)?
+            .ok_or(SessionError::ExternalBackend)?;
+        let recorder = match &self.record {
+            Some(path) => Some(Recorder::start_with_metadata(
+                path,
+                &chain,
+                self.config.recording.ring_capacity,
+                self.config.recording.tf_every,
+                &self.metadata,
+            )?),
+            None => None,
+        };
+        let dt = self.config.period();
+        Ok(Session {
+            chain,
+            teleop,
+            backend,
+            recorder,
+            dt,
+            seq: 0,
+            cycle: 0,
+            last_feedback: None,
+            finished: false,
+        })
+    }
+}
+
+/// The control core and a simulated robot, stepped in-process.
+pub struct Session {
+    chain: Chain,
+    teleop: Teleop,
+    backend: Box<dyn Backend>,
+    recorder: Option<Recorder>,
+    dt: f64,
+    seq: u64,
+    cycle: u64,
+    last_feedback: Option<FeedbackMsg>,
+    finished: bool,
+}
+
+impl std::fmt::Debug for Session {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Session")
+            .field("dof", &self.chain.dof())
+            .field("dt", &self.dt)
+            .field("cycle", &self.cycle)
+            .field("recording", &self.recorder.is_some())
+            .finish()
+    }
+}
+
+impl Session {
+    /// The robot model.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The control period, s.
+    pub fn period(&self) -> f64 {
+        self.dt
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.cycle as f64 * self.dt
+    }
+
+    /// Runs `periods` control periods with the same operator input (a hand that is `None` is
+    /// untracked; `group` is 0-based) and returns the state after the last one. Each period
+    /// counts as a new input, as from a controller sampled at the loop rate. Invalid input is
+    /// refused by the core (the arm holds, the status says why), as in the server.
+    pub fn step(
+        &mut self,
+        right: Option<HandInput>,
+        left: Option<HandInput>,
+        group: Option<usize>,
+        periods: usize,
+    ) -> Result<Snapshot, SessionError> {
+        if self.finished {
+            return Err(SessionError::Finished);
+        }
+        if periods == 0 || periods > MAX_PERIODS_PER_STEP {
+            return Err(SessionError::InvalidArgument {
+                name: "periods",
+                reason: format!("must lie in 1..={MAX_PERIODS_PER_STEP}, got {periods}"),
+            });
+        }
+        let mut last = None;
+        for _ in 0..periods {
+            self.seq += 1;
+            self.cycle += 1;
+            let t = self.time();
+            let input = OperatorInput {
+                seq: self.seq,
+                timestamp: t,
+                right: right.unwrap_or(HandInput::ABSENT),
+                left: left.unwrap_or(HandInput::ABSENT),
+                group,
+            };
+            let measured = self.backend.state();
+            let out = self.teleop.step(Some(&input), &measured, self.dt);
+            self.backend.command(&out.q_cmd)?;
+            let measured = self.backend.advance()?;
+            let stats = CycleStats {
+                cycle: self.cycle,
+                t,
+                inputs_received: 1,
+                clients_seen: 1,
+                ..Default::default()
+            };
+            let state = RobotStateMsg::new(&out, &measured, self.chain.dof(), &stats);
+            let feedback = FeedbackMsg::new(&out, &stats);
+            if let Some(r) = self.recorder.as_mut() {
+                // Offline and faster than real time: wait for the writer rather than drop.
+                r.record_waiting(Record::Input {
+                    t,
+                    msg: OperatorInputMsg::from_input(&input, 0),
+                });
+                r.record_waiting(Record::State(state));
+                r.record_waiting(Record::Feedback(feedback));
+            }
+            self.last_feedback = Some(feedback);
+            last = Some(state);
+        }
+        let state = last.expect("periods ≥ 1");
+        Ok(Snapshot::from_messages(
+            &state,
+            self.last_feedback.as_ref(),
+            &self.chain,
+        )?)
+    }
+
+    /// The operator feedback of the last period (`None` before the first step).
+    pub fn feedback(&self) -> Option<FeedbackView> {
+        self.last_feedback.as_ref().map(FeedbackView::from_message)
+    }
+
+    /// Ends the session and closes the recording, if any (a session that is dropped closes it too).
+    pub fn finish(&mut self) -> Result<Option<RecordingSummary>, SessionError> {
+        self.finished = true;
+        match self.recorder.take() {
+            Some(r) => Ok(Some(r.finish()?)),
+            None => Ok(None),
+        }
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        if let Some(r) = self.recorder.take() {
+            let _ = r.finish();
+        }
+    }
+}
