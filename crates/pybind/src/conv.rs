@@ -55,9 +55,14 @@ pub fn floats(obj: &Bound<'_, PyAny>, arg: &str, shape: &[Option<usize>]) -> PyR
             .iter()
             .map(|s| s.map_or("n".to_owned(), |s| s.to_string()))
             .collect();
+        let tuple = |v: Vec<String>| match v.len() {
+            1 => format!("({},)", v[0]),
+            _ => format!("({})", v.join(", ")),
+        };
+        let got = tuple(got.iter().map(ToString::to_string).collect());
         return Err(value_error(
             arg,
-            format!("expected shape ({}), got {:?}", want.join(", "), got),
+            format!("expected shape {}, got {got}", tuple(want)),
         ));
     }
     Ok((data, got))

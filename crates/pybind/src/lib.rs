@@ -133,6 +133,26 @@ fn status_codes() -> BTreeMap<&'static str, u32> {
         .collect()
 }
 
+/// The thesis' scenario: `{name, description, q_start, start, end, sphere_radius, hand_speed}`
+/// (radians, metres, m/s; `start` is the flange at `q_start` on the iiwa 7).
+#[pyfunction]
+fn thesis_scenario<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = selfmotion_server::Scenario::thesis();
+    let chain = selfmotion_kinematics::Chain::iiwa7();
+    let (start, end) = scenario
+        .path(&chain)
+        .map_err(|e| errors::raise("ConfigError", e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("name", &scenario.name)?;
+    d.set_item("description", &scenario.description)?;
+    d.set_item("q_start", array1(py, &scenario.q_start()))?;
+    d.set_item("start", array1(py, start.as_slice()))?;
+    d.set_item("end", array1(py, end.as_slice()))?;
+    d.set_item("sphere_radius", scenario.sphere_radius)?;
+    d.set_item("hand_speed", scenario.hand_speed)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<kinematics::PyKinematics>()?;
@@ -148,6 +168,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(van_der_laan, m)?)?;
     m.add_function(wrap_pyfunction!(message_layouts, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
+    m.add_function(wrap_pyfunction!(thesis_scenario, m)?)?;
     m.add("IIWA7_URDF", selfmotion_kinematics::IIWA7_URDF)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -299,13 +299,15 @@ pub fn load_config(config: Option<PathBuf>, config_toml: Option<&str>) -> PyResu
 #[pymethods]
 impl PySession {
     #[new]
-    #[pyo3(signature = (backend="kinematic", q0=None, config=None, *, config_toml=None, record=None, metadata=None))]
+    #[pyo3(signature = (backend="kinematic", q0=None, config=None, *, config_toml=None, record=None, record_every=1, metadata=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         backend: &str,
         q0: Option<&Bound<'_, PyAny>>,
         config: Option<PathBuf>,
         config_toml: Option<&str>,
         record: Option<PathBuf>,
+        record_every: u64,
         metadata: Option<BTreeMap<String, String>>,
     ) -> PyResult<Self> {
         let mut cfg = load_config(config, config_toml)?;
@@ -318,6 +320,7 @@ impl PySession {
         if let Some(path) = record {
             builder = builder.record(path);
         }
+        builder = builder.record_every(record_every);
         for (k, v) in metadata.unwrap_or_default() {
             builder = builder.metadata(k, v);
         }

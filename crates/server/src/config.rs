@@ -83,6 +83,9 @@ impl Default for EndEffectorConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NullSpaceConfig {
+    /// Whether the left hand may engage null-space control at all (`false`: end-effector control
+    /// only, the thesis' condition 1).
+    pub enabled: bool,
     /// Gain holding the flange at its latched position, 1/s.
     pub position_gain: f64,
     /// Joint-space speed ω along the unit group vector, rad/s.
@@ -100,6 +103,7 @@ pub struct NullSpaceConfig {
 impl Default for NullSpaceConfig {
     fn default() -> Self {
         NullSpaceConfig {
+            enabled: true,
             position_gain: 20.0,
             speed: 0.5,
             twist_deadband_deg: 15.0,

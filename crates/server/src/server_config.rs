@@ -154,6 +154,9 @@ pub struct RecordingSettings {
     pub ring_capacity: usize,
     /// Write `/tf` for every n-th state.
     pub tf_every: u64,
+    /// Key/value pairs written as the `selfmotion.session` metadata record (study, participant,
+    /// condition, trial, …).
+    pub metadata: std::collections::BTreeMap<String, String>,
 }
 
 impl Default for RecordingSettings {
@@ -161,6 +164,7 @@ impl Default for RecordingSettings {
         RecordingSettings {
             ring_capacity: 1 << 16,
             tf_every: 10,
+            metadata: std::collections::BTreeMap::new(),
         }
     }
 }
@@ -334,11 +338,12 @@ impl ServerConfig {
         chain: &Chain,
     ) -> Result<Option<Recorder>, RecorderError> {
         path.map(|p| {
-            Recorder::start(
+            Recorder::start_with_metadata(
                 p,
                 chain,
                 self.recording.ring_capacity,
                 self.recording.tf_every,
+                &self.recording.metadata,
             )
         })
         .transpose()

@@ -73,6 +73,7 @@ pub struct SessionBuilder {
     config: ServerConfig,
     q0: Option<Vec<f64>>,
     record: Option<PathBuf>,
+    record_every: u64,
     metadata: BTreeMap<String, String>,
 }
 
@@ -83,6 +84,7 @@ impl SessionBuilder {
             config,
             q0: None,
             record: None,
+            record_every: 1,
             metadata: BTreeMap::new(),
         }
     }
@@ -99,7 +101,15 @@ impl SessionBuilder {
         self
     }
 
-    /// Adds a key/value pair to the recording's `selfmotion.session` metadata record.
+    /// Records only every `n`-th period (default 1: every period; 10 at 1 kHz gives the thesis'
+    /// 100 Hz sampling). `/input`, `/state` and `/feedback` stay aligned.
+    pub fn record_every(mut self, n: u64) -> Self {
+        self.record_every = n;
+        self
+    }
+
+    /// Adds a key/value pair to the recording's `selfmotion.session` metadata record (on top of
+    /// the configuration's `[recording] metadata`).
     pub fn metadata(mut self, key: impl Into<String>, value: impl Into<String>) -> Self {
         self.metadata.insert(key.into(), value.into());
         self
@@ -107,6 +117,12 @@ impl SessionBuilder {
 
     /// Builds the robot model, the core and the backend, and opens the recording.
     pub fn build(self) -> Result<Session, SessionError> {
+        if self.record_every == 0 {
+            return Err(SessionError::InvalidArgument {
+                name: "record_every",
+                reason: "must be at least 1".into(),
+            });
+        }
         let chain = self.config.chain()?;
         let q0 = match self.q0 {
             Some(q) => {
@@ -136,13 +152,15 @@ impl SessionBuilder {
             .config
             .simulated_backend(&chain, &q0)?
             .ok_or(SessionError::ExternalBackend)?;
+        let mut metadata = self.config.recording.metadata.clone();
+        metadata.extend(self.metadata);
         let recorder = match &self.record {
             Some(path) => Some(Recorder::start_with_metadata(
                 path,
                 &chain,
                 self.config.recording.ring_capacity,
                 self.config.recording.tf_every,
-                &self.metadata,
+                &metadata,
             )?),
             None => None,
         };
@@ -152,6 +170,7 @@ impl SessionBuilder {
             teleop,
             backend,
             recorder,
+            record_every: self.record_every,
             dt,
             seq: 0,
             cycle: 0,
@@ -167,6 +186,7 @@ pub struct Session {
     teleop: Teleop,
     backend: Box<dyn Backend>,
     recorder: Option<Recorder>,
+    record_every: u64,
     dt: f64,
     seq: u64,
     cycle: u64,
@@ -246,7 +266,11 @@ impl Session {
             };
             let state = RobotStateMsg::new(&out, &measured, self.chain.dof(), &stats);
             let feedback = FeedbackMsg::new(&out, &stats);
-            if let Some(r) = self.recorder.as_mut() {
+            if let Some(r) = self
+                .recorder
+                .as_mut()
+                .filter(|_| self.cycle % self.record_every == 0)
+            {
                 // Offline and faster than real time: wait for the writer rather than drop.
                 r.record_waiting(Record::Input {
                     t,

@@ -253,7 +253,7 @@ impl Teleop {
         let mode = self.switcher.update(
             inp.right.clutch_value(),
             inp.left.clutch_value(),
-            inp.group.is_some(),
+            inp.group.is_some() && self.config.null_space.enabled,
             &self.config.clutch,
         );
         let regroup = mode == Mode::NullSpace && self.engaged_group != inp.group;

@@ -50,6 +50,9 @@ enum Command {
         /// Stop after this many seconds (default: run until a signal).
         #[arg(long)]
         duration: Option<f64>,
+        /// Metadata for the recording, `KEY=VALUE` (repeatable): participant, condition, trial, …
+        #[arg(long = "meta", value_name = "KEY=VALUE")]
+        meta: Vec<String>,
     },
     /// Smoke-test a running server: publish operator inputs (right clutch pressed, the hand moving
     /// on a 2 cm circle) and report how many were acknowledged and the input → state latency.
@@ -206,9 +209,17 @@ fn main() -> ExitCode {
             record,
             backend,
             duration,
+            meta,
         } => load_config(config.as_ref()).and_then(|mut c| {
             if let Some(b) = backend {
                 c.backend = b;
+            }
+            for pair in &meta {
+                let (k, v) = pair
+                    .split_once('=')
+                    .filter(|(k, _)| !k.is_empty())
+                    .ok_or_else(|| format!("--meta {pair:?} must be KEY=VALUE"))?;
+                c.recording.metadata.insert(k.to_owned(), v.to_owned());
             }
             let max = match duration {
                 Some(d) if d.is_finite() && d > 0.0 => Some(std::time::Duration::from_secs_f64(d)),
