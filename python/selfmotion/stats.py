@@ -10,6 +10,7 @@ continuity correction, and the effect size ``r = z / √(2N)`` with N the number
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
@@ -42,7 +43,7 @@ class Comparison:
     Attributes:
         a, b: the two conditions' summaries.
         levene_f, levene_p: Levene's test for equal variances (centred on the mean, as MATLAB's
-            ``vartestn(..., 'TestType', 'LeveneAbsolute')``).
+            ``vartestn(..., 'TestType', 'LeveneAbsolute')``); NaN below 3 pairs or without spread.
         t: Wilcoxon signed-rank statistic, the sum of the ranks of positive ``a − b``.
         p: its p-value for ``alternative`` (scipy, normal approximation unless ``method`` says
             otherwise).
@@ -114,7 +115,9 @@ def signed_rank(
 
 def _summary(name: str, x: npt.NDArray[np.float64]) -> GroupSummary:
     if x.size >= 3 and np.ptp(x) > 0:
-        w, p = _st.shapiro(x)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            w, p = _st.shapiro(x)
     else:
         w, p = math.nan, math.nan
     return GroupSummary(
@@ -160,11 +163,14 @@ def compare(
         raise ValueError(f"`b`: paired samples must have the same length ({x.size} vs {y.size})")
     if x.size < 2:
         raise ValueError("`a`: need at least 2 pairs")
-    if np.ptp(np.concatenate([x, y])) > 0:
-        lev = _st.levene(x, y, center="mean")
-        levene_f, levene_p = float(lev.statistic), float(lev.pvalue)
-    else:
-        levene_f, levene_p = math.nan, math.nan
+    levene_f, levene_p = math.nan, math.nan
+    spread = np.concatenate([np.abs(x - x.mean()), np.abs(y - y.mean())])
+    if x.size >= 3 and np.ptp(spread) > 0:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lev = _st.levene(x, y, center="mean")
+        if math.isfinite(lev.statistic):
+            levene_f, levene_p = float(lev.statistic), float(lev.pvalue)
     t, z, n_nonzero = signed_rank(x, y)
     if n_nonzero > 0:
         res = _st.wilcoxon(x, y, alternative=alternative, method=method, correction=True, zero_method="wilcox")

@@ -21,7 +21,10 @@ impl PyClient {
     #[pyo3(signature = (timeout=1.0, config=None, *, config_toml=None))]
     fn new(timeout: f64, config: Option<PathBuf>, config_toml: Option<&str>) -> PyResult<Self> {
         if !(timeout.is_finite() && timeout > 0.0 && timeout <= 3600.0) {
-            return Err(value_error("timeout", format!("must lie in (0, 3600] s, got {timeout}")));
+            return Err(value_error(
+                "timeout",
+                format!("must lie in (0, 3600] s, got {timeout}"),
+            ));
         }
         let cfg = load_config(config, config_toml)?;
         let chain = cfg.chain().map_err(errors::config)?;

@@ -10,7 +10,11 @@ use crate::errors::{type_error, value_error};
 
 /// Reads `obj` as float64 values with shape `shape` (`None` = any length along that axis),
 /// flattened in row-major order. numpy arrays must be float64; other sequences must hold numbers.
-pub fn floats(obj: &Bound<'_, PyAny>, arg: &str, shape: &[Option<usize>]) -> PyResult<(Vec<f64>, Vec<usize>)> {
+pub fn floats(
+    obj: &Bound<'_, PyAny>,
+    arg: &str,
+    shape: &[Option<usize>],
+) -> PyResult<(Vec<f64>, Vec<usize>)> {
     let (data, got) = if let Ok(array) = obj.cast::<PyUntypedArray>() {
         let f64_type = numpy::dtype::<f64>(obj.py());
         if !array.dtype().is_equiv_to(&f64_type) {
@@ -24,19 +28,25 @@ pub fn floats(obj: &Bound<'_, PyAny>, arg: &str, shape: &[Option<usize>]) -> PyR
             .map_err(|_| type_error(arg, "expected a float64 array"))?;
         let view = typed.readonly();
         let view = view.as_array();
-        (view.iter().copied().collect::<Vec<f64>>(), view.shape().to_vec())
+        (
+            view.iter().copied().collect::<Vec<f64>>(),
+            view.shape().to_vec(),
+        )
     } else {
         match shape.len() {
             1 => {
-                let v: Vec<f64> = obj
-                    .extract()
-                    .map_err(|_| type_error(arg, "expected a float64 array or a sequence of numbers"))?;
+                let v: Vec<f64> = obj.extract().map_err(|_| {
+                    type_error(arg, "expected a float64 array or a sequence of numbers")
+                })?;
                 let n = v.len();
                 (v, vec![n])
             }
             2 => {
                 let rows: Vec<Vec<f64>> = obj.extract().map_err(|_| {
-                    type_error(arg, "expected a 2-D float64 array or a sequence of sequences of numbers")
+                    type_error(
+                        arg,
+                        "expected a 2-D float64 array or a sequence of sequences of numbers",
+                    )
                 })?;
                 let cols = rows.first().map_or(0, Vec::len);
                 if rows.iter().any(|r| r.len() != cols) {
@@ -49,7 +59,10 @@ pub fn floats(obj: &Bound<'_, PyAny>, arg: &str, shape: &[Option<usize>]) -> PyR
         }
     };
     let fits = got.len() == shape.len()
-        && got.iter().zip(shape).all(|(g, s)| s.is_none_or(|s| s == *g));
+        && got
+            .iter()
+            .zip(shape)
+            .all(|(g, s)| s.is_none_or(|s| s == *g));
     if !fits {
         let want: Vec<String> = shape
             .iter()
@@ -92,7 +105,10 @@ pub fn point(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<nalgebra::Vector3<f6
 /// Refuses NaN and infinities.
 pub fn finite(v: &[f64], arg: &str) -> PyResult<()> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(value_error(arg, format!("element {i} is not finite ({})", v[i]))),
+        Some(i) => Err(value_error(
+            arg,
+            format!("element {i} is not finite ({})", v[i]),
+        )),
         None => Ok(()),
     }
 }
@@ -103,12 +119,22 @@ pub fn array1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 }
 
 /// A new 2-D float64 array from row-major data.
-pub fn array2<'py>(py: Python<'py>, rows: usize, cols: usize, data: Vec<f64>) -> PyResult<Bound<'py, PyAny>> {
-    Ok(PyArray1::from_vec(py, data).reshape([rows, cols])?.into_any())
+pub fn array2<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_vec(py, data)
+        .reshape([rows, cols])?
+        .into_any())
 }
 
 /// A 4×4 homogeneous transform.
-pub fn pose<'py>(py: Python<'py>, iso: &nalgebra::IsometryMatrix3<f64>) -> PyResult<Bound<'py, PyAny>> {
+pub fn pose<'py>(
+    py: Python<'py>,
+    iso: &nalgebra::IsometryMatrix3<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
     let m = iso.to_homogeneous();
     let mut data = Vec::with_capacity(16);
     for r in 0..4 {

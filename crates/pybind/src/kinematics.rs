@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP, JointGroups, KinematicsState, MAX_GROUPS};
+use selfmotion_kinematics::{
+    Chain, DEFAULT_BASE, DEFAULT_TIP, JointGroups, KinematicsState, MAX_GROUPS,
+};
 
 use crate::conv::{array1, array2, pose, vector};
 use crate::errors;
@@ -31,7 +33,11 @@ impl PyKinematics {
         let lists: Vec<&[usize]> = groups.iter().map(Vec::as_slice).collect();
         let joint_groups = JointGroups::new(chain.dof(), &lists).map_err(errors::group)?;
         let state = KinematicsState::new(&chain, joint_groups);
-        Ok(PyKinematics { chain, groups, state })
+        Ok(PyKinematics {
+            chain,
+            groups,
+            state,
+        })
     }
 
     fn at(&mut self, q: &Bound<'_, PyAny>) -> PyResult<&KinematicsState> {
@@ -60,7 +66,12 @@ impl PyKinematics {
     /// A chain from a URDF file, between links `base` and `tip`.
     #[staticmethod]
     #[pyo3(signature = (path, base=DEFAULT_BASE.to_owned(), tip=DEFAULT_TIP.to_owned(), groups=None))]
-    fn from_urdf(path: PathBuf, base: String, tip: String, groups: Option<Vec<Vec<usize>>>) -> PyResult<Self> {
+    fn from_urdf(
+        path: PathBuf,
+        base: String,
+        tip: String,
+        groups: Option<Vec<Vec<usize>>>,
+    ) -> PyResult<Self> {
         let chain = Chain::from_urdf_file(&path, &base, &tip).map_err(errors::model)?;
         Self::new(chain, groups)
     }
@@ -68,7 +79,12 @@ impl PyKinematics {
     /// A chain from URDF text.
     #[staticmethod]
     #[pyo3(signature = (urdf, base=DEFAULT_BASE.to_owned(), tip=DEFAULT_TIP.to_owned(), groups=None))]
-    fn from_urdf_string(urdf: &str, base: String, tip: String, groups: Option<Vec<Vec<usize>>>) -> PyResult<Self> {
+    fn from_urdf_string(
+        urdf: &str,
+        base: String,
+        tip: String,
+        groups: Option<Vec<Vec<usize>>>,
+    ) -> PyResult<Self> {
         let chain = Chain::from_urdf_str(urdf, &base, &tip).map_err(errors::model)?;
         Self::new(chain, groups)
     }
@@ -138,42 +154,72 @@ impl PyKinematics {
         pose(py, s.flange())
     }
 
-    fn link_poses<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    fn link_poses<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Vec<Bound<'py, PyAny>>> {
         let s = self.at(q)?;
         s.frames().as_slice().iter().map(|f| pose(py, f)).collect()
     }
 
-    fn jacobian<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.chain.dof();
         let s = self.at(q)?;
         let j = s.jacobian().matrix();
-        let data = (0..6).flat_map(|r| (0..n).map(move |c| j[(r, c)])).collect();
+        let data = (0..6)
+            .flat_map(|r| (0..n).map(move |c| j[(r, c)]))
+            .collect();
         array2(py, 6, n, data)
     }
 
-    fn position_jacobian<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn position_jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.chain.dof();
         let s = self.at(q)?;
         let j = s.position_jacobian().matrix();
-        let data = (0..3).flat_map(|r| (0..n).map(move |c| j[(r, c)])).collect();
+        let data = (0..3)
+            .flat_map(|r| (0..n).map(move |c| j[(r, c)]))
+            .collect();
         array2(py, 3, n, data)
     }
 
-    fn singular_values<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    fn singular_values<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
         let s = self.at(q)?;
         Ok(array1(py, s.svd().singular_values().as_slice()))
     }
 
-    fn nullspace<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn nullspace<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.chain.dof();
         let s = self.at(q)?;
         let b = s.nullspace().basis();
         let cols = b.ncols();
-        let data = (0..n).flat_map(|r| (0..cols).map(move |c| b[(r, c)])).collect();
+        let data = (0..n)
+            .flat_map(|r| (0..cols).map(move |c| b[(r, c)]))
+            .collect();
         array2(py, n, cols, data)
     }
 
-    fn group_vectors<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn group_vectors<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.chain.dof();
         let s = self.at(q)?;
         let g = s.group_vectors();
@@ -187,7 +233,11 @@ impl PyKinematics {
         array2(py, n, cols, data)
     }
 
-    fn group_residuals<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    fn group_residuals<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
         let s = self.at(q)?;
         let r: Vec<f64> = s.group_vectors().iter().map(|v| v.residual).collect();
         Ok(array1(py, &r))

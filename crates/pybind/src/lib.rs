@@ -19,6 +19,24 @@ use selfmotion_server::{log, metrics, protocol};
 
 use conv::{array1, array2, floats, point, points};
 
+/// `read_log`'s result: tables by topic, metadata records, whether the file was cut short.
+type LogTuple<'py> = (
+    Bound<'py, PyDict>,
+    BTreeMap<String, BTreeMap<String, String>>,
+    bool,
+);
+
+/// `trajectory_accuracy`'s result: TA, barycentres, per-plane errors, empty planes.
+type AccuracyTuple<'py> = (
+    f64,
+    Bound<'py, PyAny>,
+    Bound<'py, PyArray1<f64>>,
+    Vec<usize>,
+);
+
+/// One message layout: name, type name, size, align, fields (name, offset, size).
+type LayoutTuple = (String, String, usize, usize, Vec<(String, usize, usize)>);
+
 /// Reads an MCAP recording: `({topic: (log_time_ns, {column: values})}, metadata, truncated)`.
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
@@ -26,7 +44,7 @@ fn read_log<'py>(
     py: Python<'py>,
     path: PathBuf,
     topics: Option<Vec<String>>,
-) -> PyResult<(Bound<'py, PyDict>, BTreeMap<String, BTreeMap<String, String>>, bool)> {
+) -> PyResult<LogTuple<'py>> {
     let topics = topics.unwrap_or_default();
     let names: Vec<&str> = topics.iter().map(String::as_str).collect();
     let log = log::read_log(&path, &names).map_err(errors::log)?;
@@ -51,10 +69,16 @@ fn trajectory_accuracy<'py>(
     end: &Bound<'py, PyAny>,
     planes: usize,
     tolerance: f64,
-) -> PyResult<(f64, Bound<'py, PyAny>, Bound<'py, PyArray1<f64>>, Vec<usize>)> {
+) -> PyResult<AccuracyTuple<'py>> {
     let path = points(path, "path")?;
-    let ta = metrics::trajectory_accuracy(&path, &point(start, "start")?, &point(end, "end")?, planes, tolerance)
-        .map_err(errors::metrics)?;
+    let ta = metrics::trajectory_accuracy(
+        &path,
+        &point(start, "start")?,
+        &point(end, "end")?,
+        planes,
+        tolerance,
+    )
+    .map_err(errors::metrics)?;
     let mut bary = Vec::with_capacity(planes * 3);
     for b in &ta.barycentres {
         match b {
@@ -63,7 +87,12 @@ fn trajectory_accuracy<'py>(
         }
     }
     let errs: Vec<f64> = ta.errors.iter().map(|e| e.unwrap_or(f64::NAN)).collect();
-    Ok((ta.value, array2(py, ta.barycentres.len(), 3, bary)?, array1(py, &errs), ta.empty_planes))
+    Ok((
+        ta.value,
+        array2(py, ta.barycentres.len(), 3, bary)?,
+        array1(py, &errs),
+        ta.empty_planes,
+    ))
 }
 
 /// Completion time, s, or `None` if the path never reaches the end sphere.
@@ -77,8 +106,14 @@ fn completion_time(
 ) -> PyResult<Option<f64>> {
     let path = points(path, "path")?;
     let (times, _) = floats(times, "times", &[None])?;
-    metrics::completion_time(&path, &times, &point(start, "start")?, &point(end, "end")?, radius)
-        .map_err(errors::metrics)
+    metrics::completion_time(
+        &path,
+        &times,
+        &point(start, "start")?,
+        &point(end, "end")?,
+        radius,
+    )
+    .map_err(errors::metrics)
 }
 
 /// Work per sampling interval on the hand controller (eq. 16), J.
@@ -106,7 +141,7 @@ fn van_der_laan(answers: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
 
 /// Layouts of the iceoryx2 messages: `[(name, type_name, size, align, [(field, offset, size)])]`.
 #[pyfunction]
-fn message_layouts() -> Vec<(String, String, usize, usize, Vec<(String, usize, usize)>)> {
+fn message_layouts() -> Vec<LayoutTuple> {
     protocol::layouts()
         .into_iter()
         .map(|l| {

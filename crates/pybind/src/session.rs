@@ -263,7 +263,11 @@ impl PyFeedback {
         format!(
             "Feedback(t={:.3}, colors={:?}, haptic={:?})",
             self.inner.t,
-            self.inner.colors.iter().map(|c| c.as_str()).collect::<Vec<_>>(),
+            self.inner
+                .colors
+                .iter()
+                .map(|c| c.as_str())
+                .collect::<Vec<_>>(),
             self.inner.haptic
         )
     }
@@ -289,7 +293,10 @@ fn backend_kind(name: &str) -> PyResult<BackendKind> {
 /// A server configuration from a TOML file path (or the defaults).
 pub fn load_config(config: Option<PathBuf>, config_toml: Option<&str>) -> PyResult<ServerConfig> {
     match (config, config_toml) {
-        (Some(_), Some(_)) => Err(value_error("config_toml", "give `config` or `config_toml`, not both")),
+        (Some(_), Some(_)) => Err(value_error(
+            "config_toml",
+            "give `config` or `config_toml`, not both",
+        )),
         (Some(path), None) => ServerConfig::from_file(&path).map_err(errors::config),
         (None, Some(text)) => ServerConfig::from_toml(text).map_err(errors::config),
         (None, None) => Ok(ServerConfig::default()),
@@ -392,10 +399,20 @@ impl PySession {
 
     #[getter]
     fn joint_names(&self) -> Vec<String> {
-        self.inner.chain().joints().iter().map(|j| j.name.clone()).collect()
+        self.inner
+            .chain()
+            .joints()
+            .iter()
+            .map(|j| j.name.clone())
+            .collect()
     }
 
     fn __repr__(&self) -> String {
-        format!("Session(dof={}, period={}, t={:.3})", self.inner.chain().dof(), self.inner.period(), self.inner.time())
+        format!(
+            "Session(dof={}, period={}, t={:.3})",
+            self.inner.chain().dof(),
+            self.inner.period(),
+            self.inner.time()
+        )
     }
 }

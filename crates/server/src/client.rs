@@ -266,6 +266,7 @@ impl Client {
 
     /// The newest operator feedback, decoded.
     pub fn feedback(&mut self) -> Result<FeedbackView, ClientError> {
-        self.feedback_message().map(|f| FeedbackView::from_message(&f))
+        self.feedback_message()
+            .map(|f| FeedbackView::from_message(&f))
     }
 }

@@ -142,6 +142,12 @@ pub fn read_log(path: &Path, topics: &[&str]) -> Result<Log, LogError> {
         path: path.to_owned(),
         reason: e.to_string(),
     };
+    if !buf.starts_with(mcap::MAGIC) {
+        return Err(LogError::NotMcap {
+            path: path.to_owned(),
+            reason: "no MCAP magic at the start".into(),
+        });
+    }
     let mut log = Log::default();
     let options = mcap::read::Options::IgnoreEndMagic.into();
     for record in mcap::read::LinearReader::new_with_options(&buf, options).map_err(not_mcap)? {

@@ -1,7 +1,9 @@
-//! Trajectory accuracy and completion time on hand-made paths with known answers.
+//! Trajectory accuracy, completion time, effort and van der Laan scores on hand-made inputs with known answers.
 
 use nalgebra::Vector3;
-use selfmotion_server::metrics::{MetricsError, completion_time, trajectory_accuracy};
+use selfmotion_server::metrics::{
+    MetricsError, completion_time, effort, effort_samples, trajectory_accuracy, van_der_laan,
+};
 
 fn line(n: usize, f: impl Fn(f64) -> Vector3<f64>) -> Vec<Vector3<f64>> {
     (0..=n).map(|i| f(i as f64 / n as f64)).collect()
@@ -78,4 +80,47 @@ fn completion_time_runs_from_leaving_start_to_reaching_end() {
         completion_time(half, &times[..50], &Vector3::zeros(), &Vector3::x(), 0.055).unwrap(),
         None
     );
+}
+
+#[test]
+fn effort_of_uniform_acceleration_is_m_a_ds() {
+    let (a, m, dt) = (2.0, 0.3, 0.01);
+    let times: Vec<f64> = (0..=100).map(|k| k as f64 * dt).collect();
+    let path: Vec<_> = times
+        .iter()
+        .map(|t| Vector3::new(0.5 * a * t * t, 0.0, 0.0))
+        .collect();
+    let work = effort_samples(&path, &times, m).unwrap();
+    assert_eq!(work.len(), 99);
+    for (k, w) in work.iter().enumerate() {
+        let ds = path[k + 2].x - path[k + 1].x;
+        assert!((w - m * a * ds).abs() < 1e-9);
+    }
+    let total: f64 = work.iter().sum();
+    assert!((effort(&path, &times, m).unwrap() - total).abs() < 1e-15);
+}
+
+#[test]
+fn effort_refuses_bad_samples() {
+    let p = vec![Vector3::zeros(); 4];
+    assert!(effort(&p, &[0.0, 1.0, 1.0, 2.0], 0.2).is_err());
+    assert!(effort(&p, &[0.0, 1.0, 2.0], 0.2).is_err());
+    assert!(effort(&p, &[0.0, 1.0, 2.0, 3.0], 0.0).is_err());
+    let mut q = p.clone();
+    q[2].y = f64::NAN;
+    assert!(effort(&q, &[0.0, 1.0, 2.0, 3.0], 0.2).is_err());
+}
+
+#[test]
+fn van_der_laan_mirrors_items_3_6_8_and_refuses_out_of_scale() {
+    let all_positive = van_der_laan(&[2.0, 2.0, -2.0, 2.0, 2.0, -2.0, 2.0, -2.0, 2.0]).unwrap();
+    assert_eq!(
+        (all_positive.usefulness, all_positive.satisfaction),
+        (2.0, 2.0)
+    );
+    let mixed = van_der_laan(&[1.0, 0.0, -1.0, 2.0, 0.0, 1.0, 1.0, 0.0, 2.0]).unwrap();
+    assert!((mixed.usefulness - 1.0).abs() < 1e-12);
+    assert!((mixed.satisfaction - 0.25).abs() < 1e-12);
+    assert!(van_der_laan(&[3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).is_err());
+    assert!(van_der_laan(&[f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).is_err());
 }

@@ -1,0 +1,92 @@
+"""``python -m selfmotion.study`` — simulate, run or analyse the within-subject study."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+
+from ..errors import SelfmotionError
+from .analysis import analyze
+from .design import Design
+from .live import run_participant
+from .simulate import simulate_study
+
+
+def _design(args: argparse.Namespace) -> Design:
+    return Design(
+        name=args.name,
+        participants=args.participants,
+        training_trials=args.training,
+        experimental_trials=args.experimental,
+        trial_time=args.trial_time,
+        backend=args.backend,
+    )
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--participants", type=int, default=26, help="number of participants (default 26)")
+    p.add_argument("--training", type=int, default=4, help="training trials per condition (default 4)")
+    p.add_argument("--experimental", type=int, default=3, help="experimental trials per condition (default 3)")
+    p.add_argument("--trial-time", type=float, default=60.0, help="longest trial, s (default 60)")
+    p.add_argument("--backend", choices=["rapier", "kinematic"], default="rapier")
+    p.add_argument("--name", default="selfmotion-study", help="study name in the recordings' metadata")
+    p.add_argument("--out", required=True, help="study directory")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m selfmotion.study", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="run the whole study with simulated participants, then analyse it")
+    _common(sim)
+    sim.add_argument("--seed", type=int, default=1)
+    sim.add_argument("--jobs", type=int, default=1, help="participants simulated in parallel")
+    sim.add_argument("--no-analysis", action="store_true", help="only simulate")
+
+    ana = sub.add_parser("analyze", help="write the tables and figures of a study directory")
+    ana.add_argument("study_dir")
+    ana.add_argument("--out", default=None, help="where to write (default: the study directory)")
+
+    run = sub.add_parser("run", help="run one participant with a live server (`selfmotion serve` per trial)")
+    _common(run)
+    run.add_argument("--participant", type=int, required=True)
+    run.add_argument("--server", default=None, help="path of the selfmotion binary (default: on PATH)")
+    run.add_argument("--answers", default=None, help="questionnaire CSV (participant, condition, q1..q9)")
+    run.add_argument("--preferences", default=None, help="preference CSV (participant, preferred)")
+
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "simulate":
+            t0 = time.monotonic()
+            out = simulate_study(
+                _design(args), args.out, seed=args.seed, jobs=args.jobs, progress=lambda m: print(m, flush=True)
+            )
+            print(f"simulated {args.participants} participants in {time.monotonic() - t0:.0f} s → {out}")
+            if not args.no_analysis:
+                _report(analyze(out).files, out)
+        elif args.command == "analyze":
+            _report(analyze(args.study_dir, args.out).files, args.out or args.study_dir)
+        else:
+            run_participant(
+                _design(args), args.out, args.participant, args.server, args.answers, args.preferences
+            )
+    except SelfmotionError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _report(files: list, out: object) -> None:
+    print(f"wrote {len(files)} files to {out}:")
+    for f in files:
+        print(f"  {f}")
+    table3 = next((f for f in files if f.name == "table3.md"), None)
+    if table3 is not None:
+        print()
+        print(table3.read_text())
+
+
+if __name__ == "__main__":
+    sys.exit(main())
