@@ -32,13 +32,14 @@ def simulated_answers(
 ) -> Answers:
     """Questionnaire answers of a simulated participant: a latent acceptance from how the
     condition's experimental trials went (finished or not, how often the arm stalled, how long it
-    took) plus the participant's bias, each item drawn around it and coded as on the form
+    took, how often they had to re-grab an arm that did not follow) plus the participant's bias, each item drawn around it and coded as on the form
     (items 3, 6, 8 mirrored)."""
     done = np.mean([o.completed for o in outcomes])
     stalls = np.mean([max(0, o.stalls - o.adjustments) for o in outcomes])
     duration = np.mean([o.duration for o in outcomes])
     usefulness = -1.0 + 2.5 * done - 0.3 * stalls - 0.02 * max(0.0, duration - 20.0)
-    satisfaction = usefulness - 0.1 * np.mean([o.reclutches for o in outcomes])
+    # Fighting the arm (letting go and grabbing again because it does not follow) is annoying.
+    satisfaction = usefulness - 0.3 * np.log1p(np.mean([o.reclutches for o in outcomes]))
     items = []
     for i in range(1, 10):
         latent = (usefulness if i in (1, 3, 5, 7, 9) else satisfaction) + model.acceptance_bias
