@@ -43,3 +43,105 @@ def server_config(prefix: str, backend: str = "kinematic") -> str:
         f'[services]\ninput = "{p}/input"\nstate = "{p}/state"\nfeedback = "{p}/feedback"\n'
         f'joint_command = "{p}/cmd"\njoint_state = "{p}/js"\nevent = "{p}/event"\n'
     )
+
+
+def free_port() -> int:
+    """A TCP port nobody listens on right now."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class ConsoleServer:
+    """`selfmotion serve --console` on unique services and a free port (a context manager)."""
+
+    def __init__(self, tmp: Path, q_start_deg: list[float] | None = None, bind: str = "127.0.0.1") -> None:
+        import time as _time
+
+        self.port = free_port()
+        prefix = f"console-{os.getpid()}-{tmp.name}-{self.port}"
+        text = server_config(prefix)
+        if q_start_deg is not None:
+            text += "[robot]\nq_start_deg = [" + ", ".join(str(v) for v in q_start_deg) + "]\n"
+        self.config = tmp / f"console-{self.port}.toml"
+        self.config.write_text(text)
+        self.proc = subprocess.Popen(
+            [str(selfmotion_binary()), "serve", "--config", str(self.config), "--duration", "120",
+             "--console", "--bind", f"{bind}:{self.port}", "--web", str(ROOT / "web" / "dist")],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        self.url = ""
+        seen = []
+        deadline = _time.monotonic() + 30
+        assert self.proc.stdout is not None
+        while _time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            seen.append(line)
+            if line.startswith("console: open "):
+                self.url = line.split("console: open ", 1)[1].strip()
+                break
+        if not self.url:
+            self.close()
+            raise RuntimeError("the server did not print the console URL:\n" + "".join(seen))
+        self.token = self.url.split("token=", 1)[1] if "token=" in self.url else None
+        # Keep draining stdout so the server never blocks on a full pipe.
+        import threading
+
+        threading.Thread(target=lambda: [None for _ in self.proc.stdout or []], daemon=True).start()
+        self.wait_ready()
+
+    def wait_ready(self, timeout: float = 20.0) -> None:
+        """Waits until the gateway relays states (its iceoryx2 client found the server)."""
+        import json
+        import time as _time
+
+        from websockets.sync.client import connect
+
+        query = f"?token={self.token}" if self.token else ""
+        deadline = _time.monotonic() + timeout
+        with connect(self.ws + query, open_timeout=5) as ws:
+            while _time.monotonic() < deadline:
+                msg = json.loads(ws.recv(timeout=max(0.01, deadline - _time.monotonic())))
+                if msg["type"] == "state":
+                    return
+        raise RuntimeError("the console gateway relays no state")
+
+    @property
+    def http(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    @property
+    def ws(self) -> str:
+        return f"ws://127.0.0.1:{self.port}/ws"
+
+    def close(self) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+    def __enter__(self) -> "ConsoleServer":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def artifacts_dir() -> Path:
+    """Where tests leave screenshots: $SELFMOTION_ARTIFACTS or test-artifacts/ in the checkout."""
+    d = Path(os.environ.get("SELFMOTION_ARTIFACTS", ROOT / "test-artifacts"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def chromium_path() -> str:
+    """The system Chromium (Debian package); $CHROMIUM overrides."""
+    return os.environ.get("CHROMIUM", "/usr/bin/chromium")

@@ -69,6 +69,7 @@ pub struct Client {
     last_feedback: Option<FeedbackMsg>,
     fresh_state: bool,
     fresh_feedback: bool,
+    pending_haptic: Option<FeedbackMsg>,
 }
 
 impl std::fmt::Debug for Client {
@@ -163,6 +164,7 @@ impl Client {
             last_feedback: None,
             fresh_state: false,
             fresh_feedback: false,
+            pending_haptic: None,
         })
     }
 
@@ -210,10 +212,31 @@ impl Client {
             self.fresh_state = true;
         }
         while let Some(f) = self.feedback.receive().map_err(ipc("receive feedback"))? {
-            self.last_feedback = Some(*f.payload());
+            let msg = *f.payload();
+            if msg.haptic_hand >= 0 {
+                // Pulses are edge-triggered per cycle: keep one until it is taken.
+                self.pending_haptic = Some(msg);
+            }
+            self.last_feedback = Some(msg);
             self.fresh_feedback = true;
         }
         Ok(())
+    }
+
+    /// The newest state received so far without waiting (after [`Client::poll`]).
+    pub fn latest_state(&self) -> Option<&RobotStateMsg> {
+        self.last_state.as_ref()
+    }
+
+    /// The newest feedback received so far without waiting.
+    pub fn latest_feedback(&self) -> Option<&FeedbackMsg> {
+        self.last_feedback.as_ref()
+    }
+
+    /// The last feedback message that requested a haptic pulse since the previous call (pulses
+    /// last one cycle on the wire, so a slow reader would miss them in [`Client::feedback`]).
+    pub fn take_haptic(&mut self) -> Option<FeedbackMsg> {
+        self.pending_haptic.take()
     }
 
     /// Waits up to the timeout for a state newer than the last one returned.

@@ -8,6 +8,7 @@
 pub mod backend;
 pub mod client;
 mod config;
+pub mod console;
 pub mod demo;
 mod input;
 pub mod log;

@@ -19,6 +19,35 @@ struct Cli {
     command: Command,
 }
 
+/// Options of the console gateway.
+#[derive(clap::Args, Clone)]
+struct ConsoleArgs {
+    /// Address to listen on; anything but localhost requires the access token printed in the URL.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    bind: std::net::SocketAddr,
+    /// Directory of the built page (default: web/dist of this checkout).
+    #[arg(long)]
+    web: Option<PathBuf>,
+    /// Access token to require (default: generated when binding off localhost, none on localhost).
+    #[arg(long)]
+    token: Option<String>,
+}
+
+impl ConsoleArgs {
+    fn start(&self, config: &ServerConfig) -> Result<selfmotion_server::console::Console, String> {
+        let options = selfmotion_server::console::ConsoleOptions {
+            bind: self.bind,
+            web: self.web.clone(),
+            token: self.token.clone(),
+            ..Default::default()
+        };
+        let console = selfmotion_server::console::Console::spawn(config, &options)
+            .map_err(|e| e.to_string())?;
+        println!("console: open {}", console.url());
+        Ok(console)
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run the thesis scenario twice on the simulated arm (end-effector only; with the null-space adjustment).
@@ -53,6 +82,23 @@ enum Command {
         /// Metadata for the recording, `KEY=VALUE` (repeatable): participant, condition, trial, …
         #[arg(long = "meta", value_name = "KEY=VALUE")]
         meta: Vec<String>,
+        /// Also run the operator console's gateway (page + WebSocket) on its own threads.
+        #[arg(long)]
+        console: bool,
+        #[command(flatten)]
+        console_args: ConsoleArgs,
+    },
+    /// Serve the operator console (the WebXR/desktop page and its WebSocket gateway) for a server
+    /// running on the same machine.
+    Console {
+        /// Configuration file (TOML) naming the services and the robot.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Stop after this many seconds (default: run until a signal).
+        #[arg(long)]
+        duration: Option<f64>,
+        #[command(flatten)]
+        console_args: ConsoleArgs,
     },
     /// Smoke-test a running server: publish operator inputs (right clutch pressed, the hand moving
     /// on a 2 cm circle) and report how many were acknowledged and the input → state latency.
@@ -193,6 +239,25 @@ fn main() -> ExitCode {
             println!("robot-sim stopped after {periods} periods");
             Ok(())
         }),
+        Command::Console {
+            config,
+            duration,
+            console_args,
+        } => load_config(config.as_ref()).and_then(|c| {
+            let max = duration_arg(duration)?;
+            let _console = console_args.start(&c)?;
+            println!(
+                "console: relaying to the server on `{}` (start it with `selfmotion serve`)",
+                c.services.input
+            );
+            let start = std::time::Instant::now();
+            loop {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                if max.is_some_and(|m| start.elapsed() >= m) {
+                    return Ok(());
+                }
+            }
+        }),
         Command::Probe {
             config,
             seconds,
@@ -210,6 +275,8 @@ fn main() -> ExitCode {
             backend,
             duration,
             meta,
+            console,
+            console_args,
         } => load_config(config.as_ref()).and_then(|mut c| {
             if let Some(b) = backend {
                 c.backend = b;
@@ -221,14 +288,12 @@ fn main() -> ExitCode {
                     .ok_or_else(|| format!("--meta {pair:?} must be KEY=VALUE"))?;
                 c.recording.metadata.insert(k.to_owned(), v.to_owned());
             }
-            let max = match duration {
-                Some(d) if d.is_finite() && d > 0.0 => Some(std::time::Duration::from_secs_f64(d)),
-                Some(d) => {
-                    return Err(format!(
-                        "--duration {d} must be a positive number of seconds"
-                    ));
-                }
-                None => None,
+            let max = duration_arg(duration)?;
+            // The gateway runs on its own threads; the loop never waits for it.
+            let _console = if console {
+                Some(console_args.start(&c)?)
+            } else {
+                None
             };
             let summary = selfmotion_server::serve::serve(&c, record.as_deref(), max, |line| {
                 println!("{line}")

@@ -1,0 +1,236 @@
+"""The operator console end to end: `selfmotion serve --console`, the page in headless Chromium
+(desktop mode, and VR mode under the IWER WebXR emulator), checked against the server's state
+read independently through selfmotion.Client."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from helpers import ConsoleServer, artifacts_dir, chromium_path
+from playwright.sync_api import Browser, Page, sync_playwright
+
+import selfmotion
+
+# A start with A1 five degrees from its upper limit: moving the hand along −y drives A1 into it.
+NEAR_A1_LIMIT = [165.0, 40.0, 0.0, -80.0, 0.0, 50.0, 0.0]
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    with sync_playwright() as p:
+        b = p.chromium.launch(
+            executable_path=chromium_path(),
+            args=["--no-sandbox", "--disable-background-networking", "--disable-component-update",
+                  "--disable-sync", "--no-first-run"],
+        )
+        yield b
+        b.close()
+
+
+def open_console(browser: Browser, url: str) -> Page:
+    page = browser.new_page(viewport={"width": 1200, "height": 760})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url)
+    page.wait_for_function(
+        "() => { const c = window.selfmotionConsole; return c && c.ready && c.connection.state && c.connection.role === 'control'; }",
+        timeout=20000,
+    )
+    assert not errors, errors
+    return page
+
+
+def wait_for(predicate: Any, timeout: float = 10.0, step: float = 0.05) -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value is not None and value is not False and not (isinstance(value, (int, float)) and value == 0):
+            return value
+        time.sleep(step)
+    raise AssertionError("condition not met in time")
+
+
+def flange(client: selfmotion.Client) -> np.ndarray:
+    return client.state().flange[:3, 3].copy()
+
+
+def settled(client: selfmotion.Client, target: np.ndarray, tol: float = 2e-3, timeout: float = 10.0) -> np.ndarray:
+    def close_enough() -> np.ndarray | None:
+        p = flange(client)
+        return p if np.linalg.norm(p - target) < tol else None
+
+    return wait_for(close_enough, timeout)
+
+
+# --- desktop mode -------------------------------------------------------------------------------
+
+
+def test_desktop_clutch_and_move_10_cm(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/")
+        p0 = flange(client)
+        page.keyboard.down("Space")
+        wait_for(lambda: client.state().mode == "end_effector")
+        for _ in range(10):
+            page.keyboard.press("KeyR")  # +1 cm along the robot's z
+            time.sleep(0.03)
+        p1 = settled(client, p0 + [0, 0, 0.10])
+        np.testing.assert_allclose(p1 - p0, [0, 0, 0.10], atol=2e-3)
+        page.keyboard.up("Space")
+        wait_for(lambda: client.state().mode == "hold")
+        # The page shows what the server says, and measures the round trip.
+        shown = page.evaluate("() => window.selfmotionConsole.connection.state.flange.position")
+        np.testing.assert_allclose(shown, p1, atol=3e-3)
+        latency = page.evaluate("() => window.selfmotionConsole.connection.latency")
+        assert latency is not None and 0 < latency < 1000
+        assert page.locator("#latency").inner_text().endswith("ms")
+        page.close()
+
+
+def test_desktop_bars_turn_red_at_a_joint_limit(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path, q_start_deg=NEAR_A1_LIMIT) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/")
+        bar = page.locator('.bar[data-joint="0"]')
+        wait_for(lambda: bar.get_attribute("data-color") == "green")
+        page.keyboard.down("Space")
+        wait_for(lambda: client.state().mode == "end_effector")
+        for _ in range(15):
+            page.keyboard.press("KeyD")  # −y: A1 turns towards its upper limit
+            time.sleep(0.05)
+        wait_for(lambda: bar.get_attribute("data-color") == "red")
+        assert bar.get_attribute("data-status") == "upper_limit"
+        st = client.state()
+        assert st.joint_status[0] == "upper_limit"
+        assert st.q[0] <= math.radians(170) + 1e-9
+        wait_for(lambda: "limit" in page.locator("#status").inner_text())
+        page.screenshot(path=str(artifacts_dir() / "console-desktop-limit.png"))
+        page.keyboard.up("Space")
+        page.close()
+
+
+def test_desktop_group_turn_with_keys(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/")
+        before = client.state()
+        page.locator('button.group[data-group="0"]').click()
+        assert page.evaluate("() => window.selfmotionConsole.panel.selected") == 0
+        page.keyboard.down("KeyL")
+        wait_for(lambda: client.state().mode == "null_space")
+        page.keyboard.press("KeyX")  # twist the left hand 30°
+        wait_for(lambda: np.max(np.abs(client.state().q[:3] - before.q[:3])) > 0.05)
+        np.testing.assert_allclose(flange(client), before.flange[:3, 3], atol=2e-3)
+        page.keyboard.up("KeyL")
+        page.close()
+
+
+# --- VR mode under IWER -------------------------------------------------------------------------
+
+
+def enter_vr(page: Page) -> None:
+    page.evaluate("() => window.selfmotionConsole.enterVR()")
+    page.wait_for_function("() => window.selfmotionConsole.xr.session && window.selfmotionConsole.frames > 5", timeout=15000)
+
+
+def set_controller(page: Page, hand: str, position: list[float], quaternion: list[float] | None = None) -> None:
+    q = quaternion or [0.0, 0.0, 0.0, 1.0]
+    page.evaluate(
+        "([hand, p, q]) => { const c = window.xrDevice.controllers[hand]; c.position.set(...p); c.quaternion.set(...q); }",
+        [hand, position, q],
+    )
+
+
+def button(page: Page, hand: str, name: str, value: float) -> None:
+    page.evaluate("([h, n, v]) => window.xrDevice.controllers[h].updateButtonValue(n, v)", [hand, name, value])
+
+
+def quat_from_to(a: np.ndarray, b: np.ndarray) -> list[float]:
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    axis = np.cross(a, b)
+    w = 1.0 + float(a @ b)
+    q = np.array([*axis, w])
+    return list(q / np.linalg.norm(q))
+
+
+def test_vr_clutch_and_move_10_cm(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/?emulate=1")
+        enter_vr(page)
+        set_controller(page, "right", [0.2, 1.2, -0.3])
+        time.sleep(0.2)
+        p0 = flange(client)
+        button(page, "right", "trigger", 1.0)
+        wait_for(lambda: client.state().mode == "end_effector")
+        for k in range(1, 21):  # 10 cm up in the XR frame (y) = the robot's z
+            set_controller(page, "right", [0.2, 1.2 + 0.005 * k, -0.3])
+            time.sleep(0.03)
+        p1 = settled(client, p0 + [0, 0, 0.10])
+        np.testing.assert_allclose(p1 - p0, [0, 0, 0.10], atol=2e-3)
+        button(page, "right", "trigger", 0.0)
+        wait_for(lambda: client.state().mode == "hold")
+        page.close()
+
+
+def test_vr_group_turn_with_the_laser_keeps_the_flange(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/?emulate=1")
+        enter_vr(page)
+        set_controller(page, "left", [-0.2, 1.1, -0.35])
+        time.sleep(0.3)
+        target = np.array(page.evaluate("() => window.selfmotionConsole.groupButtonWorld(0)"))
+        origin = target + np.array([0.25, -0.05, 0.25])
+        set_controller(page, "right", list(origin), quat_from_to(np.array([0.0, 0.0, -1.0]), target - origin))
+        wait_for(lambda: page.evaluate("() => window.selfmotionConsole.panel.hover") == 0)
+        button(page, "right", "squeeze", 1.0)
+        wait_for(lambda: page.evaluate("() => window.selfmotionConsole.panel.selected") == 0)
+        button(page, "right", "squeeze", 0.0)
+        before = client.state()
+        button(page, "left", "trigger", 1.0)
+        wait_for(lambda: client.state().mode == "null_space")
+        # Turn the left controller like a key: about its pointing axis (grip −z).
+        for k in range(1, 11):
+            a = -0.08 * k
+            set_controller(page, "left", [-0.2, 1.1, -0.35], [0.0, 0.0, math.sin(a / 2), math.cos(a / 2)])
+            time.sleep(0.03)
+        wait_for(lambda: np.max(np.abs(client.state().q[:3] - before.q[:3])) > 0.05)
+        st = client.state()
+        assert st.mode == "null_space"
+        np.testing.assert_allclose(st.flange[:3, 3], before.flange[:3, 3], atol=2e-3)
+        button(page, "left", "trigger", 0.0)
+        page.close()
+
+
+def test_vr_haptic_pulse_at_the_limit(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path, q_start_deg=NEAR_A1_LIMIT) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/?emulate=1")
+        enter_vr(page)
+        set_controller(page, "right", [0.2, 1.2, -0.3])
+        time.sleep(0.2)
+        button(page, "right", "trigger", 1.0)
+        wait_for(lambda: client.state().mode == "end_effector")
+        # The robot's −y is the XR frame's −x after the default mapping (operator facing the arm).
+        for k in range(1, 41):
+            set_controller(page, "right", [0.2 - 0.005 * k, 1.2, -0.3])
+            time.sleep(0.03)
+        wait_for(lambda: client.state().joint_status[0] == "upper_limit")
+        pulse = wait_for(
+            lambda: page.evaluate(
+                "() => { const a = window.xrDevice.controllers.right.inputSource.gamepad.hapticActuators[0];"
+                " return a[window.IWER.P_GAMEPAD].lastPulse; }"
+            )
+        )
+        assert pulse["value"] > 0 and pulse["duration"] > 0
+        page.screenshot(path=str(artifacts_dir() / "console-vr-limit.png"))
+        button(page, "right", "trigger", 0.0)
+        page.close()

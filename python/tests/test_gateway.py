@@ -1,0 +1,158 @@
+"""The console gateway's WebSocket rules: tokens off localhost, one controller at a time,
+malformed/oversized/out-of-order frames refused without reaching the server, a dropped
+controller releases control and the arm holds."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from helpers import ConsoleServer
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import ClientConnection, connect
+
+import selfmotion
+
+HAND = {"position": [0.3, -0.2, 1.0], "orientation": [0, 0, 0, 1], "trigger": 1.0}
+
+
+def frames(ws: ClientConnection, kind: str, timeout: float = 5.0) -> dict[str, Any]:
+    """The next frame of `kind` (skipping state frames and others)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        msg = json.loads(ws.recv(timeout=max(0.01, deadline - time.monotonic())))
+        if msg["type"] == kind:
+            return msg
+    raise AssertionError(f"no {kind} frame")
+
+
+def error_code(ws: ClientConnection) -> str:
+    return str(frames(ws, "error")["code"])
+
+
+def controller(url: str) -> ClientConnection:
+    ws = connect(url, open_timeout=5)
+    assert frames(ws, "welcome")["robot"]["joints"][0] == "A1"
+    ws.send(json.dumps({"type": "hello", "role": "control"}))
+    assert frames(ws, "control")["role"] == "control"
+    return ws
+
+
+def test_off_localhost_needs_the_token(tmp_path: Path) -> None:
+    with ConsoleServer(tmp_path, bind="0.0.0.0") as srv:
+        assert srv.token and len(srv.token) == 32, srv.url
+        for bad in ("", "?token=wrong", f"?token={srv.token[:-1]}x"):
+            with pytest.raises(InvalidStatus) as e:
+                connect(srv.ws + bad, open_timeout=5)
+            assert e.value.response.status_code == 401
+        with connect(f"{srv.ws}?token={srv.token}", open_timeout=5) as ws:
+            assert frames(ws, "welcome")["type"] == "welcome"
+
+
+def test_localhost_needs_no_token_and_serves_the_page(tmp_path: Path) -> None:
+    import urllib.error
+    import urllib.request
+
+    with ConsoleServer(tmp_path) as srv:
+        assert srv.token is None
+        page = urllib.request.urlopen(srv.http + "/").read().decode()
+        assert "selfmotion console" in page
+        urdf = urllib.request.urlopen(srv.http + "/robot.urdf").read().decode()
+        assert "<robot" in urdf and "A1" in urdf
+        for path in ("/../Cargo.toml", "/%2e%2e/Cargo.toml", "/nope.js"):
+            with pytest.raises(urllib.error.HTTPError) as e:
+                urllib.request.urlopen(srv.http + path)
+            assert e.value.code == 404
+
+
+def test_a_second_controller_is_refused_and_watches(tmp_path: Path) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        first = controller(srv.ws)
+        with connect(srv.ws, open_timeout=5) as second:
+            frames(second, "welcome")
+            second.send(json.dumps({"type": "hello", "role": "control"}))
+            assert error_code(second) == "control_taken"
+            second.send(json.dumps({"type": "input", "seq": 1, "right": HAND, "left": None, "group": None}))
+            assert error_code(second) == "not_controller"
+            assert frames(second, "state")["ack"] is None  # watchers still get the state
+            # The first lets go: the second may take over.
+            first.send(json.dumps({"type": "release"}))
+            assert frames(first, "control")["role"] == "watch"
+            second.send(json.dumps({"type": "hello", "role": "control"}))
+            assert frames(second, "control")["role"] == "control"
+        first.close()
+
+
+def test_malformed_frames_are_refused_and_never_reach_the_server(tmp_path: Path) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        ws = controller(srv.ws)
+        bad: list[tuple[Any, str]] = [
+            ("not json", "malformed"),
+            (json.dumps({"seq": 1}), "malformed"),
+            (json.dumps({"type": "teleport"}), "malformed"),
+            (json.dumps({"type": "input", "seq": 1, "right": {**HAND, "position": [0, 1]}}), "malformed"),
+            (json.dumps({"type": "input", "seq": 1, "right": {**HAND, "trigger": 3}}), "malformed"),
+            (json.dumps({"type": "input", "seq": 1, "right": {**HAND, "orientation": "up"}}), "malformed"),
+            (json.dumps({"type": "input", "seq": 1, "right": HAND, "group": 9}), "malformed"),
+            (json.dumps({"type": "input", "seq": -4, "right": HAND}), "malformed"),
+            ('{"type":"input","seq":1,"right":{"position":[NaN,0,1],"orientation":[0,0,0,1]}}', "malformed"),
+            (json.dumps({"type": "input", "seq": 1, "right": HAND, "pad": "x" * 5000}), "oversized"),
+            (b"\x00\x01binary", "binary"),
+        ]
+        for frame, code in bad:
+            ws.send(frame)
+            assert error_code(ws) == code, frame
+        st = client.state()
+        assert st.input_seq == 0 and st.mode == "hold", "nothing reached the server"
+        # A valid input gets through; then one that goes backwards is refused.
+        ws.send(json.dumps({"type": "input", "seq": 5, "right": HAND, "left": None, "group": None}))
+        deadline = time.monotonic() + 5
+        while client.state().input_seq == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        seen = client.state().input_seq
+        assert seen > 0
+        ws.send(json.dumps({"type": "input", "seq": 5, "right": HAND}))
+        assert error_code(ws) == "out_of_order"
+        ws.send(json.dumps({"type": "input", "seq": 4, "right": HAND}))
+        assert error_code(ws) == "out_of_order"
+        time.sleep(0.1)
+        assert client.state().input_seq == seen
+        # The connection survived all of it.
+        ws.send(json.dumps({"type": "ping", "t": 1.5}))
+        assert frames(ws, "pong")["t"] == 1.5
+        ws.close()
+
+
+def test_a_dropped_controller_releases_control_and_the_arm_holds(tmp_path: Path) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        ws = controller(srv.ws)
+        seq = 0
+        p0 = None
+        for k in range(60):  # clutch and move 3 cm in z at ≈ 100 Hz
+            seq += 1
+            hand = {**HAND, "position": [0.3, -0.2, 1.0 + 0.0005 * k]}
+            ws.send(json.dumps({"type": "input", "seq": seq, "right": hand, "left": None, "group": None}))
+            if p0 is None and client.state().mode == "end_effector":
+                p0 = client.state().flange[:3, 3].copy()
+            time.sleep(0.01)
+        acked = frames(ws, "state")
+        assert acked["ack"] is not None and acked["controlled"]
+        assert client.state().mode == "end_effector"
+        ws.close()  # the operator's page goes away
+        deadline = time.monotonic() + 2
+        while client.state().mode != "hold" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        held = client.state()
+        assert held.mode == "hold"
+        time.sleep(0.3)
+        np.testing.assert_allclose(client.state().q_cmd, held.q_cmd, atol=1e-9)
+        with connect(srv.ws, open_timeout=5) as other:
+            frames(other, "welcome")
+            other.send(json.dumps({"type": "hello", "role": "control"}))
+            assert frames(other, "control")["role"] == "control"

@@ -1,0 +1,174 @@
+// The joint interface of thesis Fig. 3: one bar per joint between its limits (green ok, red at a
+// limit, magenta at a singularity), the joint-group buttons with their hint arrows, and the
+// status line (mode, why the arm stopped, latency). Drawn twice from the same data: as DOM for
+// the desktop, and on a canvas texture that floats above the left controller in VR.
+import * as THREE from 'three';
+
+const COLORS = { green: '#2fbf4f', red: '#e03131', magenta: '#d633d6' };
+const STATUS_TEXT = {
+  ok: 'ok',
+  no_input: 'waiting for input',
+  input_timeout: 'input timed out — holding',
+  halt_joint_limit: 'stopped: joint at its limit',
+  halt_singularity: 'stopped: singularity',
+  joint_limit_active: 'joint held at its limit',
+  singularity_damped: 'near a singularity (damped)',
+  no_group_selected: 'select a joint group first',
+  collision: 'stopped: collision',
+  backend_fault: 'robot not answering — holding',
+};
+
+export function describeStatus(status, joint, names) {
+  const base = STATUS_TEXT[status] ?? status.replaceAll('_', ' ');
+  return joint != null && names[joint] ? `${base} (${names[joint]})` : base;
+}
+
+export class Panel {
+  constructor(root, onGroup) {
+    this.root = root;
+    this.onGroup = onGroup;
+    this.names = [];
+    this.groups = [];
+    this.selected = null;
+    this.hover = null;
+    this.data = null;
+    this.canvas = document.createElement('canvas');
+    this.canvas.width = 512;
+    this.canvas.height = 384;
+    this.texture = new THREE.CanvasTexture(this.canvas);
+    this.texture.colorSpace = THREE.SRGBColorSpace;
+    this.mesh = new THREE.Mesh(
+      new THREE.PlaneGeometry(0.24, 0.18),
+      new THREE.MeshBasicMaterial({ map: this.texture, transparent: true, side: THREE.DoubleSide }),
+    );
+    this.mesh.name = 'joint-panel';
+  }
+
+  /** Builds the DOM for a robot: joint names, limits (rad), groups (0-based joint lists). */
+  setup(names, lower, upper, groups) {
+    this.names = names;
+    this.groups = groups;
+    this.root.innerHTML = '';
+    const bars = document.createElement('div');
+    bars.className = 'bars';
+    names.forEach((name, i) => {
+      const row = document.createElement('div');
+      row.className = 'bar-row';
+      row.innerHTML = `<span class="joint">${name}</span><span class="limit">${Math.round((lower[i] * 180) / Math.PI)}°</span>`
+        + `<div class="bar" data-joint="${i}"><div class="fill"></div></div>`
+        + `<span class="limit">${Math.round((upper[i] * 180) / Math.PI)}°</span><span class="angle">—</span>`;
+      bars.appendChild(row);
+    });
+    const buttons = document.createElement('div');
+    buttons.className = 'groups';
+    groups.forEach((joints, g) => {
+      const b = document.createElement('button');
+      b.className = 'group';
+      b.dataset.group = String(g);
+      b.innerHTML = `<span class="hint hint-minus">⟲</span> group ${g + 1} <small>(${joints.map((j) => names[j]).join(' ')})</small> <span class="hint hint-plus">⟳</span>`;
+      b.addEventListener('click', () => this.select(this.selected === g ? null : g));
+      buttons.appendChild(b);
+    });
+    const status = document.createElement('div');
+    status.className = 'status';
+    status.innerHTML = '<div><b>mode</b> <span id="mode">—</span></div><div><b>status</b> <span id="status">—</span></div>'
+      + '<div><b>input → state</b> <span id="latency">—</span></div><div><b>control</b> <span id="role">—</span></div>';
+    this.root.append(status, bars, buttons);
+    this.draw();
+  }
+
+  select(group) {
+    this.selected = group;
+    this.root.querySelectorAll('button.group').forEach((b) => {
+      b.classList.toggle('selected', Number(b.dataset.group) === group);
+    });
+    this.onGroup(group);
+    this.draw();
+  }
+
+  /** Updates from a state frame (with its feedback) and the measured latency. */
+  update(state, latencyMs, role) {
+    this.data = { state, latencyMs, role };
+    const f = state.feedback;
+    const rows = this.root.querySelectorAll('.bar');
+    rows.forEach((bar, i) => {
+      const fill = bar.querySelector('.fill');
+      const n = f ? f.normalized[i] : 0.5;
+      const color = f ? f.colors[i] : 'green';
+      fill.style.width = `${Math.max(0, Math.min(1, n)) * 100}%`;
+      fill.style.background = COLORS[color] ?? COLORS.green;
+      bar.dataset.color = color;
+      bar.dataset.status = f ? f.joint_status[i] : 'ok';
+      const angle = bar.parentElement.querySelector('.angle');
+      angle.textContent = `${((state.q[i] * 180) / Math.PI).toFixed(1)}°`;
+    });
+    this.root.querySelectorAll('button.group').forEach((b) => {
+      const g = Number(b.dataset.group);
+      const hint = f ? f.hints[g] ?? 0 : 0;
+      b.querySelector('.hint-minus').classList.toggle('on', hint < 0);
+      b.querySelector('.hint-plus').classList.toggle('on', hint > 0);
+    });
+    const q = (sel) => this.root.querySelector(sel);
+    q('#mode').textContent = state.mode.replace('_', '-');
+    q('#status').textContent = describeStatus(state.status, state.status_joint, this.names);
+    q('#status').dataset.status = state.status;
+    q('#latency').textContent = latencyMs == null ? '—' : `${latencyMs.toFixed(1)} ms`;
+    q('#role').textContent = role;
+    this.draw();
+  }
+
+  /** Which group button (or null) is at texture coordinates (u, v) of the VR panel. */
+  buttonAt(uv) {
+    const x = uv.x * this.canvas.width;
+    const y = (1 - uv.y) * this.canvas.height;
+    for (let g = 0; g < this.groups.length; g += 1) {
+      const r = this.buttonRect(g);
+      if (x >= r.x && x <= r.x + r.w && y >= r.y && y <= r.y + r.h) return g;
+    }
+    return null;
+  }
+
+  buttonRect(g) {
+    const w = (this.canvas.width - 20) / Math.max(1, this.groups.length);
+    return { x: 10 + g * w, y: 300, w: w - 8, h: 70 };
+  }
+
+  /** The VR panel's drawing. */
+  draw() {
+    const c = this.canvas.getContext('2d');
+    c.fillStyle = 'rgba(20,22,28,0.88)';
+    c.fillRect(0, 0, this.canvas.width, this.canvas.height);
+    c.font = '20px sans-serif';
+    c.fillStyle = '#fff';
+    const s = this.data?.state;
+    c.fillText(s ? `${s.mode.replace('_', '-')} · ${describeStatus(s.status, s.status_joint, this.names)}` : 'connecting…', 10, 26);
+    const f = s?.feedback;
+    this.names.forEach((name, i) => {
+      const y = 44 + i * 35;
+      c.fillStyle = '#ccc';
+      c.fillText(name, 10, y + 20);
+      c.fillStyle = '#444';
+      c.fillRect(60, y, 440, 26);
+      const n = f ? Math.max(0, Math.min(1, f.normalized[i])) : 0.5;
+      c.fillStyle = COLORS[f ? f.colors[i] : 'green'];
+      c.fillRect(60, y, 440 * n, 26);
+    });
+    this.groups.forEach((joints, g) => {
+      const r = this.buttonRect(g);
+      c.fillStyle = this.selected === g ? '#3b7bdb' : this.hover === g ? '#555' : '#333';
+      c.fillRect(r.x, r.y, r.w, r.h);
+      c.fillStyle = '#fff';
+      c.fillText(`G${g + 1}`, r.x + 10, r.y + 30);
+      const hint = f ? f.hints[g] ?? 0 : 0;
+      if (hint !== 0) c.fillText(hint > 0 ? '⟳' : '⟲', r.x + r.w - 30, r.y + 30);
+      c.font = '14px sans-serif';
+      c.fillText(joints.map((j) => this.names[j]).join(' '), r.x + 10, r.y + 58);
+      c.font = '20px sans-serif';
+    });
+    if (this.data?.latencyMs != null) {
+      c.fillStyle = '#aaa';
+      c.fillText(`${this.data.latencyMs.toFixed(0)} ms`, 420, 26);
+    }
+    this.texture.needsUpdate = true;
+  }
+}

@@ -1,0 +1,122 @@
+// The 3D scene: the arm from the server's URDF, the predefined trajectory with its start (green)
+// and finish (red) spheres, the virtual hands of desktop mode. Everything robot-related hangs
+// under `robotRoot` (z-up robot frame), whose matrix follows the XR → robot mapping.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import URDFLoader from 'urdf-loader';
+
+import { ROBOT_TO_XR } from './frames.js';
+
+export class Scene {
+  constructor(canvasParent) {
+    // No MSAA and at most 2× pixel ratio: software GL (headless tests, weak laptops) must keep
+    // up, since operator input is sent from the same thread.
+    this.renderer = new THREE.WebGLRenderer({ antialias: false });
+    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
+    this.renderer.setSize(canvasParent.clientWidth, canvasParent.clientHeight);
+    this.renderer.xr.enabled = true;
+    this.renderer.xr.setReferenceSpaceType('local-floor');
+    canvasParent.appendChild(this.renderer.domElement);
+
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(0x20242b);
+    this.camera = new THREE.PerspectiveCamera(55, canvasParent.clientWidth / canvasParent.clientHeight, 0.02, 50);
+    this.camera.position.set(0.2, 1.7, 2.4);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.target.set(0, 0.8, 0);
+    this.controls.update();
+
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404050, 2.2));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
+    sun.position.set(2, 4, 3);
+    this.scene.add(sun);
+    this.scene.add(new THREE.GridHelper(6, 30, 0x555555, 0x333333));
+
+    this.robotRoot = new THREE.Group();
+    this.robotRoot.matrixAutoUpdate = false;
+    this.robotRoot.matrix.compose(new THREE.Vector3(), ROBOT_TO_XR, new THREE.Vector3(1, 1, 1));
+    this.scene.add(this.robotRoot);
+    this.robot = null;
+    this.hands = {};
+
+    window.addEventListener('resize', () => this.resize(canvasParent));
+  }
+
+  resize(parent) {
+    if (this.renderer.xr.isPresenting) return;
+    this.camera.aspect = parent.clientWidth / parent.clientHeight;
+    this.camera.updateProjectionMatrix();
+    this.renderer.setSize(parent.clientWidth, parent.clientHeight);
+  }
+
+  /** Builds the arm from URDF text (primitive geometry; meshes are not used). */
+  loadRobot(urdfText) {
+    const loader = new URDFLoader();
+    loader.loadMeshCb = (path, manager, done) => done(new THREE.Object3D());
+    this.robot = loader.parse(urdfText);
+    this.robot.traverse((o) => {
+      if (o.isMesh && o.material && !o.material.userData.selfmotion) {
+        o.material = new THREE.MeshStandardMaterial({
+          color: o.material.color ?? new THREE.Color(0xdddddd),
+          metalness: 0.1,
+          roughness: 0.6,
+        });
+        o.material.userData.selfmotion = true;
+      }
+    });
+    this.robotRoot.add(this.robot);
+  }
+
+  /** Sets the drawn joint angles (rad) by joint name. */
+  setJoints(names, q) {
+    if (!this.robot) return;
+    for (let i = 0; i < names.length && i < q.length; i += 1) this.robot.setJointValue(names[i], q[i]);
+  }
+
+  /** The trajectory (magenta), start sphere (green) and finish sphere (red), robot frame. */
+  setScenario(scenario) {
+    if (!scenario) return;
+    const [s, e, r] = [scenario.start, scenario.end, scenario.radius];
+    const line = new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(...s), new THREE.Vector3(...e)]);
+    this.robotRoot.add(new THREE.Line(line, new THREE.LineBasicMaterial({ color: 0xff00ff })));
+    const sphere = (p, color) => {
+      const m = new THREE.Mesh(
+        new THREE.SphereGeometry(r, 24, 16),
+        new THREE.MeshStandardMaterial({ color, transparent: true, opacity: 0.55 }),
+      );
+      m.position.set(...p);
+      this.robotRoot.add(m);
+    };
+    sphere(s, 0x22cc44);
+    sphere(e, 0xdd2222);
+  }
+
+  /** A small axes marker for a virtual hand (robot frame pose). */
+  setHand(name, position, quaternion, active) {
+    let h = this.hands[name];
+    if (!h) {
+      h = new THREE.Group();
+      h.add(new THREE.AxesHelper(0.08));
+      const ball = new THREE.Mesh(new THREE.SphereGeometry(0.015, 12, 8), new THREE.MeshStandardMaterial({ color: 0xffffff }));
+      h.add(ball);
+      h.userData.ball = ball;
+      this.robotRoot.add(h);
+      this.hands[name] = h;
+    }
+    h.visible = position != null;
+    if (!position) return;
+    h.position.set(...position);
+    h.quaternion.set(...quaternion);
+    h.userData.ball.material.color.set(active ? 0xffd000 : 0xffffff);
+  }
+
+  /** Follows the XR → robot mapping (after recentering). */
+  setRobotRoot(matrix) {
+    this.robotRoot.matrix.copy(matrix);
+    this.robotRoot.matrixWorldNeedsUpdate = true;
+  }
+
+  render() {
+    this.renderer.render(this.scene, this.camera);
+  }
+}
