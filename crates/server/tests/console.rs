@@ -1,0 +1,168 @@
+//! The console gateway: frame validation, state frames, and the HTTP/WebSocket rules of a
+//! running gateway with no server behind it (page, URDF, path traversal, token, `no_server`).
+
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::PathBuf;
+
+use selfmotion_server::console::messages::{FrameError, MAX_FRAME_BYTES, PageFrame, Role, parse};
+use selfmotion_server::console::{Console, ConsoleOptions};
+use selfmotion_server::server_config::ServerConfig;
+
+#[test]
+fn valid_frames_parse() {
+    assert_eq!(
+        parse(r#"{"type":"hello","role":"watch"}"#, 4).unwrap(),
+        PageFrame::Hello(Role::Watch)
+    );
+    assert_eq!(
+        parse(r#"{"type":"release"}"#, 4).unwrap(),
+        PageFrame::Release
+    );
+    let input = parse(
+        r#"{"type":"input","seq":3,"right":{"position":[0.1,0.2,0.3],"orientation":[0,0,0,1],"trigger":1},"left":null,"group":2}"#,
+        4,
+    )
+    .unwrap();
+    let PageFrame::Input(i) = input else {
+        panic!("not an input: {input:?}")
+    };
+    assert_eq!((i.seq, i.group), (3, Some(2)));
+    let r = i.right.unwrap();
+    assert_eq!(r.position, [0.1, 0.2, 0.3]);
+    assert_eq!(r.trigger, 1.0);
+    assert!(r.tracked && i.left.is_none());
+}
+
+#[test]
+fn malformed_frames_are_refused_with_a_code() {
+    let hand = r#"{"position":[0,0,1],"orientation":[0,0,0,1],"trigger":0.5}"#;
+    let cases = [
+        ("nope".to_owned(), "malformed"),
+        (r#"{"type":"input"}"#.to_owned(), "malformed"),
+        (r#"{"type":"input","seq":0}"#.to_owned(), "malformed"),
+        (r#"{"type":"fly"}"#.to_owned(), "malformed"),
+        (r#"{"type":"hello","role":"admin"}"#.to_owned(), "malformed"),
+        (
+            format!(r#"{{"type":"input","seq":1,"right":{hand},"group":4}}"#),
+            "malformed",
+        ),
+        (
+            r#"{"type":"input","seq":1,"right":{"position":[0,0],"orientation":[0,0,0,1]}}"#
+                .to_owned(),
+            "malformed",
+        ),
+        (
+            r#"{"type":"input","seq":1,"right":{"position":[0,0,1],"orientation":[0,0,0,1],"trigger":1.5}}"#
+                .to_owned(),
+            "malformed",
+        ),
+        (
+            r#"{"type":"input","seq":1,"right":{"position":[0,0,1e999],"orientation":[0,0,0,1]}}"#
+                .to_owned(),
+            "malformed",
+        ),
+        (
+            format!(
+                r#"{{"type":"input","seq":1,"right":{hand},"x":"{}"}}"#,
+                "a".repeat(MAX_FRAME_BYTES)
+            ),
+            "oversized",
+        ),
+    ];
+    for (text, code) in cases {
+        let err = parse(&text, 4).unwrap_err();
+        assert_eq!(err.code(), code, "{text:.80}: {err}");
+        let frame: serde_json::Value = serde_json::from_str(&err.frame()).unwrap();
+        assert_eq!(frame["type"], "error");
+        assert_eq!(frame["code"], code);
+    }
+    assert_eq!(
+        FrameError::OutOfOrder { last: 5, got: 5 }.code(),
+        "out_of_order"
+    );
+}
+
+fn web_dir() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("selfmotion-console-web-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("index.html"), "<title>selfmotion console</title>").unwrap();
+    std::fs::write(dir.join("main.js"), "console.log(1)").unwrap();
+    dir
+}
+
+fn isolated_config(tag: &str) -> ServerConfig {
+    let mut c = ServerConfig::default();
+    let p = format!("console-test-{}-{tag}", std::process::id());
+    c.services.input = format!("{p}/input");
+    c.services.state = format!("{p}/state");
+    c.services.feedback = format!("{p}/feedback");
+    c
+}
+
+fn get(addr: SocketAddr, request: &str) -> String {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.write_all(request.as_bytes()).unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).unwrap();
+    out
+}
+
+#[test]
+fn gateway_serves_the_page_and_refuses_traversal() {
+    let console = Console::spawn(
+        &isolated_config("http"),
+        &ConsoleOptions {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            web: Some(web_dir()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(console.token().is_none());
+    let addr = console.addr();
+    let page = get(addr, "GET / HTTP/1.1\r\nHost: x\r\n\r\n");
+    assert!(page.starts_with("HTTP/1.1 200") && page.contains("selfmotion console"));
+    let js = get(addr, "GET /main.js HTTP/1.1\r\nHost: x\r\n\r\n");
+    assert!(js.contains("text/javascript"));
+    let urdf = get(addr, "GET /robot.urdf HTTP/1.1\r\nHost: x\r\n\r\n");
+    assert!(urdf.contains("<robot"));
+    for bad in ["/../Cargo.toml", "/a/../../etc/passwd", "/.hidden/x", "/missing.js"] {
+        let r = get(addr, &format!("GET {bad} HTTP/1.1\r\nHost: x\r\n\r\n"));
+        assert!(r.starts_with("HTTP/1.1 404"), "{bad}: {r:.40}");
+    }
+    let post = get(addr, "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n\r\n");
+    assert!(post.starts_with("HTTP/1.1 405"));
+}
+
+#[test]
+fn gateway_off_localhost_requires_the_token_and_reports_no_server() {
+    let console = Console::spawn(
+        &isolated_config("token"),
+        &ConsoleOptions {
+            bind: "0.0.0.0:0".parse().unwrap(),
+            web: Some(web_dir()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let token = console.token().expect("generated").to_owned();
+    assert_eq!(token.len(), 32);
+    assert!(console.url().ends_with(&format!("?token={token}")));
+    let addr: SocketAddr = format!("127.0.0.1:{}", console.addr().port())
+        .parse()
+        .unwrap();
+    let refused = tungstenite::connect(format!("ws://{addr}/ws?token=nope"));
+    match refused {
+        Err(tungstenite::Error::Http(r)) => assert_eq!(r.status(), 401),
+        other => panic!("expected a 401, got {other:?}"),
+    }
+    let (mut ws, _) = tungstenite::connect(format!("ws://{addr}/ws?token={token}")).unwrap();
+    let welcome: serde_json::Value =
+        serde_json::from_str(ws.read().unwrap().to_text().unwrap()).unwrap();
+    assert_eq!(welcome["type"], "welcome");
+    assert_eq!(welcome["robot"]["joints"].as_array().unwrap().len(), 7);
+    let next: serde_json::Value =
+        serde_json::from_str(ws.read().unwrap().to_text().unwrap()).unwrap();
+    assert_eq!(next["code"], "no_server");
+}
