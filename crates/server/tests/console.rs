@@ -127,11 +127,19 @@ fn gateway_serves_the_page_and_refuses_traversal() {
     assert!(js.contains("text/javascript"));
     let urdf = get(addr, "GET /robot.urdf HTTP/1.1\r\nHost: x\r\n\r\n");
     assert!(urdf.contains("<robot"));
-    for bad in ["/../Cargo.toml", "/a/../../etc/passwd", "/.hidden/x", "/missing.js"] {
+    for bad in [
+        "/../Cargo.toml",
+        "/a/../../etc/passwd",
+        "/.hidden/x",
+        "/missing.js",
+    ] {
         let r = get(addr, &format!("GET {bad} HTTP/1.1\r\nHost: x\r\n\r\n"));
         assert!(r.starts_with("HTTP/1.1 404"), "{bad}: {r:.40}");
     }
-    let post = get(addr, "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n\r\n");
+    let post = get(
+        addr,
+        "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n\r\n",
+    );
     assert!(post.starts_with("HTTP/1.1 405"));
 }
 
