@@ -50,7 +50,7 @@ def wait_for(predicate: Any, timeout: float = 10.0, step: float = 0.05) -> Any:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = predicate()
-        if value is not None and value is not False and not (isinstance(value, (int, float)) and value == 0):
+        if isinstance(value, np.ndarray) or (value is not None and bool(value)):
             return value
         time.sleep(step)
     raise AssertionError("condition not met in time")
@@ -233,4 +233,62 @@ def test_vr_haptic_pulse_at_the_limit(tmp_path: Path, browser: Browser) -> None:
         assert pulse["value"] > 0 and pulse["duration"] > 0
         page.screenshot(path=str(artifacts_dir() / "console-vr-limit.png"))
         button(page, "right", "trigger", 0.0)
+        page.close()
+
+
+def test_vr_double_trigger_press_recenters_without_moving_the_arm(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/?emulate=1")
+        enter_vr(page)
+        # Walk 1 m to the side and turn 90° to the left, then press the trigger twice quickly.
+        yaw = math.pi / 2
+        page.evaluate(
+            "([q]) => { window.xrDevice.position.set(1.0, 1.6, 0.0); window.xrDevice.quaternion.set(...q); }",
+            [[0.0, math.sin(yaw / 2), 0.0, math.cos(yaw / 2)]],
+        )
+        set_controller(page, "right", [1.0, 1.2, -0.3])
+        time.sleep(0.3)
+        before = client.state().q_cmd
+        root_before = page.evaluate("() => window.selfmotionConsole.scene.robotRoot.matrix.elements.slice()")
+        for _ in range(2):
+            button(page, "right", "trigger", 1.0)
+            time.sleep(0.08)
+            button(page, "right", "trigger", 0.0)
+            time.sleep(0.08)
+        wait_for(lambda: page.evaluate("() => window.selfmotionConsole.xr.recenters") == 1)
+        root_after = page.evaluate("() => window.selfmotionConsole.scene.robotRoot.matrix.elements.slice()")
+        assert not np.allclose(root_before, root_after), "the drawn arm follows the new mapping"
+        # The head is 1.3 m in front of the base again (robot frame), facing it.
+        head = page.evaluate(
+            "() => { const x = window.selfmotionConsole.xr; const p = x.recenter.position({x: 1.0, y: 1.6, z: 0.0}); return [p.x, p.y]; }"
+        )
+        np.testing.assert_allclose(head, [1.3, 0.0], atol=1e-6)
+        time.sleep(0.3)
+        np.testing.assert_allclose(client.state().q_cmd, before, atol=2e-3)
+        page.close()
+
+
+def test_desktop_gamepad_moves_the_hand(tmp_path: Path, browser: Browser) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/")
+        p0 = flange(client)
+        # A standard-mapping gamepad: RT held, right stick pushed up (−y axis = the robot's +z).
+        page.evaluate(
+            """() => {
+                const button = (v) => ({ pressed: v > 0.5, touched: v > 0, value: v });
+                const pad = { index: 0, id: 'test pad', connected: true, mapping: 'standard',
+                              axes: [0, 0, 0, -1], buttons: Array.from({ length: 17 }, () => button(0)) };
+                pad.buttons[7] = button(1);
+                window.__pad = pad;
+                navigator.getGamepads = () => [window.__pad];
+            }"""
+        )
+        wait_for(lambda: client.state().mode == "end_effector")
+        wait_for(lambda: flange(client)[2] - p0[2] > 0.05, timeout=10)
+        page.evaluate("() => { window.__pad.axes[3] = 0; window.__pad.buttons[7] = { pressed: false, touched: false, value: 0 }; }")
+        wait_for(lambda: client.state().mode == "hold")
+        moved = flange(client) - p0
+        assert moved[2] > 0.05 and abs(moved[0]) < 5e-3 and abs(moved[1]) < 5e-3
         page.close()

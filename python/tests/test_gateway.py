@@ -114,14 +114,16 @@ def test_malformed_frames_are_refused_and_never_reach_the_server(tmp_path: Path)
         deadline = time.monotonic() + 5
         while client.state().input_seq == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
-        seen = client.state().input_seq
-        assert seen > 0
-        ws.send(json.dumps({"type": "input", "seq": 5, "right": HAND}))
+        assert client.state().input_seq > 0
+        p0 = client.state().flange[:3, 3].copy()
+        # Out-of-order inputs 20 cm higher: had they reached the server, the flange would follow.
+        higher = {**HAND, "position": [0.3, -0.2, 1.2]}
+        ws.send(json.dumps({"type": "input", "seq": 5, "right": higher}))
         assert error_code(ws) == "out_of_order"
-        ws.send(json.dumps({"type": "input", "seq": 4, "right": HAND}))
+        ws.send(json.dumps({"type": "input", "seq": 4, "right": higher}))
         assert error_code(ws) == "out_of_order"
-        time.sleep(0.1)
-        assert client.state().input_seq == seen
+        time.sleep(0.5)
+        np.testing.assert_allclose(client.state().flange[:3, 3], p0, atol=1e-4)
         # The connection survived all of it.
         ws.send(json.dumps({"type": "ping", "t": 1.5}))
         assert frames(ws, "pong")["t"] == 1.5
@@ -156,3 +158,23 @@ def test_a_dropped_controller_releases_control_and_the_arm_holds(tmp_path: Path)
             frames(other, "welcome")
             other.send(json.dumps({"type": "hello", "role": "control"}))
             assert frames(other, "control")["role"] == "control"
+
+
+def test_a_silent_controller_is_bridged_briefly_then_the_arm_holds(tmp_path: Path) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        ws = controller(srv.ws)
+        for seq in range(1, 21):
+            ws.send(json.dumps({"type": "input", "seq": seq, "right": HAND, "left": None, "group": None}))
+            time.sleep(0.01)
+        t_last = time.monotonic()
+        time.sleep(0.15)  # longer than the server's 100 ms input timeout
+        assert client.state().mode == "end_effector", "a short silence is bridged"
+        deadline = time.monotonic() + 2
+        while client.state().mode != "hold" and time.monotonic() < deadline:
+            time.sleep(0.005)
+        held_after = time.monotonic() - t_last
+        st = client.state()
+        assert st.mode == "hold" and st.status == "input_timeout"
+        assert 0.25 <= held_after < 1.0, held_after
+        ws.close()

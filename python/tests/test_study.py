@@ -111,3 +111,43 @@ def test_command_line_simulate_and_analyze(tmp_path: Path) -> None:
     bad = subprocess.run([sys.executable, "-m", "selfmotion.study", "analyze", str(tmp_path / "empty")],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "not a study directory" in bad.stderr
+
+
+def test_live_participant_records_every_trial_with_metadata(tmp_path: Path) -> None:
+    import os
+    import time
+
+    from helpers import selfmotion_binary, server_config
+
+    from selfmotion import read_log
+    from selfmotion.study import run_participant
+
+    design = Design(participants=2, training_trials=1, experimental_trials=1, backend="kinematic")
+    answers = tmp_path / "answers.csv"
+    write_answers(answers, [Answers(2, 1, (1,) * 9), Answers(2, 2, (2, 2, -2, 2, 2, -2, 2, -2, 2))])
+    prefs = tmp_path / "prefs.csv"
+    prefs.write_text("participant,preferred\n2,2\n")
+    prompts: list[str] = []
+
+    def ask(prompt: str) -> str:
+        prompts.append(prompt)
+        if "reached the red sphere" in prompt:
+            time.sleep(1.0)  # the trial runs this long
+        return ""
+
+    out = tmp_path / "live"
+    run_participant(
+        design, out, 2, server=str(selfmotion_binary()), answers_csv=str(answers),
+        preferences_csv=str(prefs), ask=ask, say=lambda _: None,
+        base_config=server_config(f"live-{os.getpid()}"),
+    )
+    files = sorted(p.name for p in (out / "p02").glob("*.mcap"))
+    # Participant 2 starts with condition 2 (Table I).
+    assert files == ["c1_experimental_1.mcap", "c1_training_1.mcap", "c2_experimental_1.mcap", "c2_training_1.mcap"]
+    log = read_log(out / "p02" / "c2_training_1.mcap", channels=["/state"])
+    meta = log.session()
+    assert meta["participant"] == "2" and meta["condition"] == "2" and meta["kind"] == "training"
+    assert meta["order"] == "1" and len(log["/state"]) > 100
+    assert len([p for p in prompts if "press Enter to start" in p]) == 4
+    assert read_preferences(out / "preference.csv") == {2: 2}
+    assert {(a.participant, a.condition) for a in read_answers(out / "questionnaire.csv")} == {(2, 1), (2, 2)}

@@ -55,6 +55,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     run.add_argument("--server", default=None, help="path of the selfmotion binary (default: on PATH)")
     run.add_argument("--answers", default=None, help="questionnaire CSV (participant, condition, q1..q9)")
     run.add_argument("--preferences", default=None, help="preference CSV (participant, preferred)")
+    run.add_argument("--config", default=None, help="server TOML put before each condition's [teleop] settings")
+    run.add_argument("--console", action="store_true", help="also serve the operator console for the participant")
 
     args = parser.parse_args(argv)
     try:
@@ -69,8 +71,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "analyze":
             _report(analyze(args.study_dir, args.out).files, args.out or args.study_dir)
         else:
+            base = open(args.config).read() if args.config else ""
             run_participant(
-                _design(args), args.out, args.participant, args.server, args.answers, args.preferences
+                _design(args), args.out, args.participant, args.server, args.answers, args.preferences,
+                base_config=base, console=args.console,
             )
     except SelfmotionError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -44,10 +44,16 @@ def run_participant(
     preferences_csv: str | None = None,
     ask: Callable[[str], str] = input,
     say: Callable[[str], None] = print,
+    base_config: str = "",
+    console: bool = False,
 ) -> None:
     """Runs one participant's session: every trial of :meth:`Design.trials`, each a
     ``selfmotion serve --record`` the experimenter ends with Enter; then the questionnaires and
-    the preferred controller (prompted, or taken from the CSV files)."""
+    the preferred controller (prompted, or taken from the CSV files).
+
+    ``base_config`` is TOML put before each condition's settings (top-level keys and tables other
+    than ``[teleop]``: services, loop, robot, …); ``console=True`` also serves the operator console
+    (``serve --console``) for the participant's headset or browser."""
     if not 1 <= participant <= design.participants:
         raise StudyError(f"participant {participant} is not in 1..{design.participants}")
     root = Path(study_dir)
@@ -62,7 +68,7 @@ def run_participant(
         configs = {}
         for c, text in CONDITION_CONFIG.items():
             configs[c] = Path(tmp) / f"condition{c}.toml"
-            configs[c].write_text(text)
+            configs[c].write_text(base_config.rstrip() + "\n" + text if base_config else text)
         last_condition = None
         for trial in design.trials(participant):
             if last_condition is not None and trial.condition != last_condition:
@@ -78,7 +84,7 @@ def run_participant(
             ask("  press Enter to start the trial")
             proc = subprocess.Popen(
                 [binary, "serve", "--config", str(configs[trial.condition]), "--backend", design.backend,
-                 "--record", str(path), *meta],
+                 "--record", str(path), *meta, *(["--console"] if console else [])],
                 stdout=subprocess.DEVNULL,
             )
             try:

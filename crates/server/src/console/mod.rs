@@ -8,6 +8,8 @@
 //! - One page holds control at a time (the first to ask); others watch. A dropped or released
 //!   controller sends one input with both hands released, so the arm holds at once (the server's
 //!   input timeout would hold it anyway).
+//! - Browser hiccups shorter than [`KEEPALIVE_FOR`] are bridged by repeating the controller's
+//!   newest input; a page silent for longer lets the server's input timeout hold the arm.
 //! - Malformed, oversized, binary or out-of-order frames are answered with an error frame and
 //!   never reach the server.
 
@@ -258,6 +260,12 @@ fn welcome_info(config: &ServerConfig, chain: &Chain) -> serde_json::Value {
     })
 }
 
+/// How long the relay keeps repeating a silent controller's newest input.
+pub const KEEPALIVE_FOR: Duration = Duration::from_millis(250);
+
+/// How often it repeats it (the server's input timeout is 100 ms by default).
+pub const KEEPALIVE_PERIOD: Duration = Duration::from_millis(20);
+
 /// What the relay gets from connections.
 enum RelayInput {
     /// An input of the controlling connection `id`.
@@ -297,6 +305,9 @@ fn relay(
     let mut last_sent = Instant::now();
     let mut last_cycle = 0u64;
     let mut ack: Option<(u64, u64)> = None; // (controller id, page seq)
+    // The controller's newest input, when it came, and when it was last sent to the server.
+    let mut newest: Option<(u64, PageInput, Instant)> = None;
+    let mut last_relayed = Instant::now();
     loop {
         if client.is_none() && last_try.elapsed() > Duration::from_millis(500) {
             last_try = Instant::now();
@@ -312,6 +323,8 @@ fn relay(
                     let Some(c) = client.as_mut() else { continue };
                     match msg {
                         RelayInput::Input(id, input) => {
+                            newest = Some((id, input, Instant::now()));
+                            last_relayed = Instant::now();
                             if let Ok(seq) = c.send(input.right, input.left, input.group) {
                                 pending.push_back((seq, input.seq, id));
                                 if pending.len() > 4096 {
@@ -320,6 +333,7 @@ fn relay(
                             }
                         }
                         RelayInput::Released => {
+                            newest = None;
                             let _ = c.send(Some(HandInput::ABSENT), Some(HandInput::ABSENT), None);
                             pending.clear();
                             ack = None;
@@ -331,6 +345,17 @@ fn relay(
             Err(RecvTimeoutError::Disconnected) => return,
         }
         let Some(c) = client.as_mut() else { continue };
+        // Bridge browser hiccups (a garbage-collection pause, a slow frame): repeat the newest
+        // input every KEEPALIVE_PERIOD for up to KEEPALIVE_FOR after it came; a page that stays
+        // silent longer lets the server's input timeout hold the arm.
+        if let Some((_, input, at)) = newest {
+            if at.elapsed() > KEEPALIVE_FOR {
+                newest = None;
+            } else if last_relayed.elapsed() >= KEEPALIVE_PERIOD {
+                last_relayed = Instant::now();
+                let _ = c.send(input.right, input.left, input.group);
+            }
+        }
         if c.poll().is_err() {
             client = None;
             hub.server_up.store(false, Ordering::Relaxed);
