@@ -130,17 +130,27 @@ pub fn array2<'py>(
         .into_any())
 }
 
+/// A new 2-D float64 array from any nalgebra matrix (or view).
+pub fn matrix<'py, R, C, S>(
+    py: Python<'py>,
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> PyResult<Bound<'py, PyAny>>
+where
+    R: nalgebra::Dim,
+    C: nalgebra::Dim,
+    S: nalgebra::RawStorage<f64, R, C>,
+{
+    let (rows, cols) = m.shape();
+    let data = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| m[(r, c)]))
+        .collect();
+    array2(py, rows, cols, data)
+}
+
 /// A 4×4 homogeneous transform.
 pub fn pose<'py>(
     py: Python<'py>,
     iso: &nalgebra::IsometryMatrix3<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let m = iso.to_homogeneous();
-    let mut data = Vec::with_capacity(16);
-    for r in 0..4 {
-        for c in 0..4 {
-            data.push(m[(r, c)]);
-        }
-    }
-    array2(py, 4, 4, data)
+    matrix(py, &iso.to_homogeneous())
 }

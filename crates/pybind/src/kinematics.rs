@@ -7,7 +7,7 @@ use selfmotion_kinematics::{
     Chain, DEFAULT_BASE, DEFAULT_TIP, JointGroups, KinematicsState, MAX_GROUPS,
 };
 
-use crate::conv::{array1, array2, pose, vector};
+use crate::conv::{array1, array2, matrix, pose, vector};
 use crate::errors;
 
 /// The thesis' four iiwa groups for a 7-joint arm, else one group per joint.
@@ -168,13 +168,8 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let n = self.chain.dof();
         let s = self.at(q)?;
-        let j = s.jacobian().matrix();
-        let data = (0..6)
-            .flat_map(|r| (0..n).map(move |c| j[(r, c)]))
-            .collect();
-        array2(py, 6, n, data)
+        matrix(py, &s.jacobian().matrix())
     }
 
     fn position_jacobian<'py>(
@@ -182,13 +177,8 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let n = self.chain.dof();
         let s = self.at(q)?;
-        let j = s.position_jacobian().matrix();
-        let data = (0..3)
-            .flat_map(|r| (0..n).map(move |c| j[(r, c)]))
-            .collect();
-        array2(py, 3, n, data)
+        matrix(py, &s.position_jacobian().matrix())
     }
 
     fn singular_values<'py>(
@@ -205,14 +195,8 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let n = self.chain.dof();
         let s = self.at(q)?;
-        let b = s.nullspace().basis();
-        let cols = b.ncols();
-        let data = (0..n)
-            .flat_map(|r| (0..cols).map(move |c| b[(r, c)]))
-            .collect();
-        array2(py, n, cols, data)
+        matrix(py, &s.nullspace().basis())
     }
 
     fn group_vectors<'py>(

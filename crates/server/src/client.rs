@@ -239,23 +239,38 @@ impl Client {
         self.pending_haptic.take()
     }
 
-    /// Waits up to the timeout for a state newer than the last one returned.
-    pub fn wait_state(&mut self) -> Result<RobotStateMsg, ClientError> {
+    /// Polls until `take` yields something or the timeout passes (then a timeout on `service`).
+    fn wait_for<T>(
+        &mut self,
+        service: fn(&ServiceNames) -> &String,
+        mut take: impl FnMut(&mut Self) -> Option<T>,
+    ) -> Result<T, ClientError> {
         let start = Instant::now();
         loop {
             self.poll()?;
-            if let (true, Some(s)) = (self.fresh_state, self.last_state) {
-                self.fresh_state = false;
-                return Ok(s);
+            if let Some(v) = take(self) {
+                return Ok(v);
             }
             if start.elapsed() >= self.timeout {
                 return Err(ClientError::Timeout {
-                    service: self.services.state.clone(),
+                    service: service(&self.services).clone(),
                     timeout: self.timeout.as_secs_f64(),
                 });
             }
             std::thread::sleep(POLL);
         }
+    }
+
+    /// Waits up to the timeout for a state newer than the last one returned.
+    pub fn wait_state(&mut self) -> Result<RobotStateMsg, ClientError> {
+        self.wait_for(
+            |s| &s.state,
+            |c| {
+                std::mem::take(&mut c.fresh_state)
+                    .then_some(c.last_state)
+                    .flatten()
+            },
+        )
     }
 
     /// The newest state, decoded (waits up to the timeout for one newer than the last).
@@ -270,21 +285,14 @@ impl Client {
 
     /// Waits up to the timeout for a feedback message newer than the last one returned.
     pub fn feedback_message(&mut self) -> Result<FeedbackMsg, ClientError> {
-        let start = Instant::now();
-        loop {
-            self.poll()?;
-            if let (true, Some(f)) = (self.fresh_feedback, self.last_feedback) {
-                self.fresh_feedback = false;
-                return Ok(f);
-            }
-            if start.elapsed() >= self.timeout {
-                return Err(ClientError::Timeout {
-                    service: self.services.feedback.clone(),
-                    timeout: self.timeout.as_secs_f64(),
-                });
-            }
-            std::thread::sleep(POLL);
-        }
+        self.wait_for(
+            |s| &s.feedback,
+            |c| {
+                std::mem::take(&mut c.fresh_feedback)
+                    .then_some(c.last_feedback)
+                    .flatten()
+            },
+        )
     }
 
     /// The newest operator feedback, decoded.

@@ -65,15 +65,7 @@ class Scenario:
     @classmethod
     def thesis(cls) -> Scenario:
         """The project's reproduction of the thesis' front-to-back task (A6 stalls at ≈ 83 %)."""
-        d = _native.thesis_scenario()
-        return cls(
-            name=str(d["name"]),
-            q_start=np.asarray(d["q_start"], dtype=np.float64),
-            start=np.asarray(d["start"], dtype=np.float64),
-            end=np.asarray(d["end"], dtype=np.float64),
-            sphere_radius=float(d["sphere_radius"]),
-            hand_speed=float(d["hand_speed"]),
-        )
+        return cls.from_dict(_native.thesis_scenario())
 
     @property
     def length(self) -> float:
