@@ -35,6 +35,7 @@ def main() -> None:
     q = np.array([0.1, 0.6, -0.2, -1.2, 0.3, 0.9, 0.1])
     J = kin.jacobian(q)
     rows: list[tuple[str, float, str]] = []
+    trials: list[tuple[str, float, float]] = []
     svd = per_call(lambda: np.linalg.svd(J, compute_uv=False), 20000)
     rows.append(("numpy SVD of J (6×7), baseline", svd * 1e6, "1.00×"))
     for name, fn in (
@@ -55,14 +56,17 @@ def main() -> None:
         batch = per_call(lambda: s.step(right=hand, periods=1000), 3, repeats=5) / 1000
         rows.append((f"Session.step, {backend}, 1 period per call", one * 1e6, f"{1e-3 / one:.0f}× real time"))
         rows.append((f"Session.step, {backend}, 1000 periods per call", batch * 1e6, f"{1e-3 / batch:.0f}× real time"))
-        rows.append((f"  → 2-minute 1 kHz trial, {backend}, per-period calls", one * 120_000 * 1e6, "µs = "
-                     f"{one * 120_000:.1f} s"))
+        trials.append((backend, one * 120_000, batch * 120_000))
 
     width = max(len(r[0]) for r in rows)
     print(f"{'what':<{width}}  {'median µs':>12}  ratio")
     print("-" * (width + 30))
     for name, us, ratio in rows:
         print(f"{name:<{width}}  {us:>12.2f}  {ratio}")
+    print()
+    for backend, per_period, batched in trials:
+        print(f"a 2-minute 1 kHz trial on the {backend} arm: {per_period:.1f} s stepping period by period, "
+              f"{batched:.1f} s in batches of 1000")
 
 
 if __name__ == "__main__":
