@@ -117,7 +117,8 @@ def _summary(name: str, x: npt.NDArray[np.float64]) -> GroupSummary:
     if x.size >= 3 and np.ptp(x) > 0:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            w, p = _st.shapiro(x)
+            res = _st.shapiro(x)
+        w, p = float(res.statistic), float(res.pvalue)
     else:
         w, p = math.nan, math.nan
     return GroupSummary(

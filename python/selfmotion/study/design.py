@@ -7,7 +7,7 @@ import json
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -147,7 +147,7 @@ class Design:
     training_trials: int = 4
     experimental_trials: int = 3
     trial_time: float = 60.0
-    backend: str = "rapier"
+    backend: Literal["kinematic", "rapier"] = "rapier"
     simulated: bool = False
     seed: int | None = None
     scenario: Scenario = field(default_factory=Scenario.thesis)

@@ -34,9 +34,9 @@ def simulated_answers(
     condition's experimental trials went (finished or not, how often the arm stalled, how long it
     took, how often they had to re-grab an arm that did not follow) plus the participant's bias, each item drawn around it and coded as on the form
     (items 3, 6, 8 mirrored)."""
-    done = np.mean([o.completed for o in outcomes])
-    stalls = np.mean([max(0, o.stalls - o.adjustments) for o in outcomes])
-    duration = np.mean([o.duration for o in outcomes])
+    done = float(np.mean([o.completed for o in outcomes]))
+    stalls = float(np.mean([max(0, o.stalls - o.adjustments) for o in outcomes]))
+    duration = float(np.mean([o.duration for o in outcomes]))
     usefulness = -1.0 + 2.5 * done - 0.3 * stalls - 0.02 * max(0.0, duration - 20.0)
     # Fighting the arm (letting go and grabbing again because it does not follow) is annoying.
     satisfaction = usefulness - 0.3 * np.log1p(np.mean([o.reclutches for o in outcomes]))
