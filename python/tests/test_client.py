@@ -54,6 +54,11 @@ def test_send_state_feedback_round_trip(server: Path) -> None:
     np.testing.assert_allclose(st.flange[:3, 3] - p0, [0, 0, 0.05], atol=5e-3)
     fb = client.feedback()
     assert len(fb.colors) == 7 and set(fb.colors) <= {"green", "red", "magenta"}
+    client.close()
+    with pytest.raises(errors.IpcError):
+        client.state()
+    with selfmotion.Client(timeout=10.0, config=server) as again:
+        assert again.state().q.shape == (7,)
 
 
 def test_server_gone_is_a_timeout(tmp_path: Path) -> None:

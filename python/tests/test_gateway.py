@@ -143,8 +143,13 @@ def test_a_dropped_controller_releases_control_and_the_arm_holds(tmp_path: Path)
             if p0 is None and client.state().mode == "end_effector":
                 p0 = client.state().flange[:3, 3].copy()
             time.sleep(0.01)
+        # Frames queued before the first acknowledgement have no `ack`; a later one must.
+        deadline = time.monotonic() + 5
         acked = frames(ws, "state")
+        while acked["ack"] is None and time.monotonic() < deadline:
+            acked = frames(ws, "state")
         assert acked["ack"] is not None and acked["controlled"]
+        assert 1 <= acked["ack"] <= seq
         assert client.state().mode == "end_effector"
         ws.close()  # the operator's page goes away
         deadline = time.monotonic() + 2

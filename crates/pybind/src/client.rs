@@ -12,7 +12,15 @@ use crate::session::{PyFeedback, PyState, group, hand, load_config};
 /// A live connection to a server's iceoryx2 services.
 #[pyclass(name = "Client", module = "selfmotion._native", unsendable)]
 pub struct PyClient {
-    inner: Client,
+    inner: Option<Client>,
+}
+
+impl PyClient {
+    fn client(&mut self) -> PyResult<&mut Client> {
+        self.inner
+            .as_mut()
+            .ok_or_else(|| errors::raise("IpcError", "the client is closed"))
+    }
 }
 
 #[pymethods]
@@ -30,7 +38,7 @@ impl PyClient {
         let chain = cfg.chain().map_err(errors::config)?;
         let inner = Client::connect(&cfg.services, Duration::from_secs_f64(timeout), chain)
             .map_err(errors::client)?;
-        Ok(PyClient { inner })
+        Ok(PyClient { inner: Some(inner) })
     }
 
     #[pyo3(signature = (right=None, left=None, group=None))]
@@ -43,30 +51,35 @@ impl PyClient {
         let right = hand(right, "right")?;
         let left = hand(left, "left")?;
         let group = self::group(group)?;
-        self.inner.send(right, left, group).map_err(errors::client)
+        self.client()?
+            .send(right, left, group)
+            .map_err(errors::client)
     }
 
     fn state(&mut self) -> PyResult<PyState> {
-        let inner = self.inner.state().map_err(errors::client)?;
+        let inner = self.client()?.state().map_err(errors::client)?;
         Ok(PyState { inner })
     }
 
     fn feedback(&mut self) -> PyResult<PyFeedback> {
-        let inner = self.inner.feedback().map_err(errors::client)?;
+        let inner = self.client()?.feedback().map_err(errors::client)?;
         Ok(PyFeedback { inner })
     }
 
     #[getter]
-    fn client_id(&self) -> u64 {
-        self.inner.client_id()
+    fn client_id(&mut self) -> PyResult<u64> {
+        Ok(self.client()?.client_id())
     }
 
     #[getter]
-    fn dof(&self) -> usize {
-        self.inner.chain().dof()
+    fn dof(&mut self) -> PyResult<usize> {
+        Ok(self.client()?.chain().dof())
     }
 
-    fn close(&mut self) {}
+    /// Releases the iceoryx2 ports; later calls raise `IpcError`.
+    fn close(&mut self) {
+        self.inner = None;
+    }
 
     fn __enter__(slf: Py<Self>) -> Py<Self> {
         slf
@@ -74,6 +87,7 @@ impl PyClient {
 
     #[pyo3(signature = (*_args))]
     fn __exit__(&mut self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
+        self.close();
         false
     }
 }
