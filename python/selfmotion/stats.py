@@ -66,11 +66,13 @@ class Comparison:
     alternative: str
 
     def as_dict(self) -> dict[str, Any]:
-        """A flat dict (``a_median``, ``b_mean``, ``wilcoxon_p``, …) for tables."""
+        """A flat dict for tables: each group's fields prefixed by its lower-cased name
+        (``ee_median``, ``nv_shapiro_p``, …), then ``levene_f``, ``wilcoxon_p``, ``z``, ``r``, …"""
         out: dict[str, Any] = {}
-        for prefix, g in (("a", self.a), ("b", self.b)):
+        for g in (self.a, self.b):
             for k, v in asdict(g).items():
-                out[f"{prefix}_{k}"] = v
+                if k != "name":
+                    out[f"{g.name.lower()}_{k}"] = v
         out.update(
             levene_f=self.levene_f,
             levene_p=self.levene_p,

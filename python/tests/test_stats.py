@@ -64,3 +64,10 @@ def test_compare_refuses_bad_input() -> None:
         stats.compare([1.0, 2.0], [2.0, 3.0], alternative="bigger")  # type: ignore[arg-type]
     with pytest.raises(TypeError):
         stats.compare(["a", "b"], ["c", "d"])
+
+
+def test_as_dict_names_columns_by_group() -> None:
+    r = stats.compare([1.0, 2.0, 3.5, 4.0], [0.5, 1.5, 3.0, 3.0], names=("EE", "NV"))
+    d = r.as_dict()
+    assert d["ee_median"] == pytest.approx(2.75) and d["nv_mean"] == pytest.approx(2.0)
+    assert d["wilcoxon_t"] == r.t and d["r"] == r.r and "ee_name" not in d

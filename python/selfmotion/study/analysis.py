@@ -39,6 +39,21 @@ METRICS: list[tuple[str, str, str, str]] = [
 ]
 
 
+#: Table III's test columns, as :meth:`selfmotion.stats.Comparison.as_dict` names them.
+TABLE3_COLUMNS = [
+    "ee_shapiro_p",
+    "ee_shapiro_w",
+    "nv_shapiro_p",
+    "nv_shapiro_w",
+    "levene_p",
+    "levene_f",
+    "wilcoxon_t",
+    "wilcoxon_p",
+    "z",
+    "r",
+]
+
+
 @dataclass
 class TrialMetrics:
     """Metrics of one recorded trial."""
@@ -191,19 +206,9 @@ def _tables(participants: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         row: dict[str, Any] = {"metric": label, "alternative": f"EE {'>' if alternative == 'greater' else '<' if alternative == 'less' else '≠'} NV"}
         if len(pairs) >= 2:
             r = compare(pairs.iloc[:, 0], pairs.iloc[:, 1], alternative=alternative)  # type: ignore[arg-type]
-            row.update(
-                N=r.n_pairs,
-                shapiro_ee_p=r.a.shapiro_p,
-                shapiro_ee_w=r.a.shapiro_w,
-                shapiro_nv_p=r.b.shapiro_p,
-                shapiro_nv_w=r.b.shapiro_w,
-                levene_p=r.levene_p,
-                levene_f=r.levene_f,
-                wilcoxon_t=r.t,
-                wilcoxon_p=r.p,
-                z=r.z,
-                r=r.r,
-            )
+            d = r.as_dict()
+            row["N"] = r.n_pairs
+            row.update({k: d[k] for k in TABLE3_COLUMNS})
         else:
             row.update(N=len(pairs))
         t3.append(row)
