@@ -2,12 +2,15 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
+use selfmotion_kinematics::Chain;
 use thiserror::Error;
 
-use crate::protocol::{HandMsg, OperatorInputMsg, RobotStateMsg};
-use crate::serve::STATE_BUFFER;
+use crate::client::{Client, ClientError};
+use crate::protocol::{HandMsg, OperatorInputMsg};
 use crate::server_config::ServiceNames;
+
+/// How long the probe waits for the server's services to appear.
+const CONNECT_TIMEOUT: Duration = Duration::from_millis(500);
 
 /// Why the probe failed.
 #[derive(Debug, Error)]
@@ -72,30 +75,12 @@ pub fn probe(
     if !(rate.is_finite() && (1.0..=10_000.0).contains(&rate)) {
         return Err(ProbeError::InvalidArgument("rate must lie in 1..10000 Hz"));
     }
-    set_log_level(LogLevel::Error);
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| ProbeError::Ipc(format!("{e:?}")))?;
-    let name = |s: &str| -> Result<ServiceName, ProbeError> {
-        s.try_into().map_err(|e| ProbeError::Ipc(format!("{e:?}")))
-    };
-    let input = node
-        .service_builder(&name(&services.input)?)
-        .publish_subscribe::<OperatorInputMsg>()
-        .open()
-        .map_err(|_| ProbeError::NoServer(services.input.clone()))?
-        .publisher_builder()
-        .create()
-        .map_err(|e| ProbeError::Ipc(format!("{e:?}")))?;
-    let state = node
-        .service_builder(&name(&services.state)?)
-        .publish_subscribe::<RobotStateMsg>()
-        .open()
-        .map_err(|_| ProbeError::NoServer(services.state.clone()))?
-        .subscriber_builder()
-        .buffer_size(STATE_BUFFER)
-        .create()
-        .map_err(|e| ProbeError::Ipc(format!("{e:?}")))?;
+    // The probe reads raw messages only; the model is needed by the client, not used here.
+    let mut client =
+        Client::connect(services, CONNECT_TIMEOUT, Chain::iiwa7()).map_err(|e| match e {
+            ClientError::Timeout { .. } => ProbeError::NoServer(services.input.clone()),
+            other => ProbeError::Ipc(other.to_string()),
+        })?;
     let period = Duration::from_secs_f64(1.0 / rate);
     let start = Instant::now();
     let mut sent_at: Vec<(u64, Instant)> = Vec::new();
@@ -129,16 +114,12 @@ pub fn probe(
             group: -1,
             reserved: 0,
         };
-        let sample = input
-            .loan_uninit()
-            .map_err(|e| ProbeError::Ipc(format!("{e:?}")))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(|e| ProbeError::Ipc(format!("{e:?}")))?;
+        client
+            .send_message(msg)
+            .map_err(|e| ProbeError::Ipc(e.to_string()))?;
         sent_at.push((report.sent, Instant::now()));
-        while let Ok(Some(s)) = state.receive() {
-            let s = *s.payload();
+        client.poll().map_err(|e| ProbeError::Ipc(e.to_string()))?;
+        if let Some(s) = client.latest_state().copied() {
             report.last_mode = s.mode;
             report.last_status = s.status;
             report.overruns = s.overruns;
