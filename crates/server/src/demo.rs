@@ -9,8 +9,8 @@ use thiserror::Error;
 use crate::backend::{Backend, BackendError};
 use crate::config::ConfigError;
 use crate::metrics::{MetricsError, trajectory_accuracy};
-use crate::protocol::{CycleStats, FeedbackMsg, OperatorInputMsg, RobotStateMsg};
-use crate::recorder::{Record, RecorderError, RecordingSummary};
+use crate::protocol::{CycleStats, FeedbackMsg, RobotStateMsg};
+use crate::recorder::{RecorderError, RecordingSummary};
 use crate::scenario::Scenario;
 use crate::scripted::{OperatorScript, Strategy, run_trial};
 use crate::server_config::ServerConfig;
@@ -128,17 +128,11 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
                         ..Default::default()
                     };
                     // Offline and faster than real time: wait for the writer rather than drop.
-                    r.record_waiting(Record::Input {
-                        t: stats.t,
-                        msg: OperatorInputMsg::from_input(input, 0),
-                    });
-                    r.record_waiting(Record::State(RobotStateMsg::new(
-                        out,
-                        &measured,
-                        chain.dof(),
-                        &stats,
-                    )));
-                    r.record_waiting(Record::Feedback(FeedbackMsg::new(out, &stats)));
+                    r.record_cycle_waiting(
+                        input,
+                        RobotStateMsg::new(out, &measured, chain.dof(), &stats),
+                        FeedbackMsg::new(out, &stats),
+                    );
                 }
                 measured
             },

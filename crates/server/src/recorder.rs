@@ -21,6 +21,7 @@ use thiserror::Error;
 
 use selfmotion_kinematics::{Chain, LinkFrames};
 
+use crate::input::OperatorInput;
 use crate::protocol::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
 use crate::ring::{Consumer, Producer, ring};
 
@@ -178,6 +179,22 @@ impl Recorder {
             record = back;
             std::thread::sleep(Duration::from_micros(200));
         }
+    }
+
+    /// Queues one offline cycle — the input it ran on, its state and its feedback, at the state's
+    /// time — waiting for room (see [`Recorder::record_waiting`]).
+    pub fn record_cycle_waiting(
+        &mut self,
+        input: &OperatorInput,
+        state: RobotStateMsg,
+        feedback: FeedbackMsg,
+    ) {
+        self.record_waiting(Record::Input {
+            t: state.t,
+            msg: OperatorInputMsg::from_input(input, 0),
+        });
+        self.record_waiting(Record::State(state));
+        self.record_waiting(Record::Feedback(feedback));
     }
 
     /// Records dropped so far.

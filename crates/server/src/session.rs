@@ -26,8 +26,8 @@ use thiserror::Error;
 use crate::backend::{Backend, BackendError};
 use crate::config::ConfigError;
 use crate::input::{HandInput, OperatorInput};
-use crate::protocol::{CycleStats, FeedbackMsg, OperatorInputMsg, RobotStateMsg};
-use crate::recorder::{Record, Recorder, RecorderError, RecordingSummary};
+use crate::protocol::{CycleStats, FeedbackMsg, RobotStateMsg};
+use crate::recorder::{Recorder, RecorderError, RecordingSummary};
 use crate::server_config::ServerConfig;
 use crate::snapshot::{FeedbackView, Snapshot, SnapshotError};
 use crate::teleop::Teleop;
@@ -272,12 +272,7 @@ impl Session {
                 .filter(|_| self.cycle % self.record_every == 0)
             {
                 // Offline and faster than real time: wait for the writer rather than drop.
-                r.record_waiting(Record::Input {
-                    t,
-                    msg: OperatorInputMsg::from_input(&input, 0),
-                });
-                r.record_waiting(Record::State(state));
-                r.record_waiting(Record::Feedback(feedback));
+                r.record_cycle_waiting(&input, state, feedback);
             }
             self.last_feedback = Some(feedback);
             last = Some(state);
