@@ -13,7 +13,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use selfmotion_server::protocol::{HandMsg, OperatorInputMsg, RobotStateMsg};
+use selfmotion_server::wire::{HandMsg, OperatorInputMsg, RobotStateMsg};
 
 fn payload(seq: u64) -> OperatorInputMsg {
     OperatorInputMsg {
@@ -196,7 +196,7 @@ fn through_server(seconds: f64) -> (Vec<f64>, Vec<f64>, u64) {
     let state: Subscriber<RobotStateMsg> = subscriber(
         &node,
         &format!("{prefix}/state"),
-        selfmotion_server::serve::STATE_BUFFER,
+        selfmotion_server::ipc::STATE_BUFFER,
     );
     let mut latency = Vec::new();
     let mut period_errors = Vec::new();

@@ -6,7 +6,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use selfmotion_kinematics::{Chain, JointVector};
-use selfmotion_server::backend::{Backend, KinematicBackend, RapierBackend, RapierConfig};
+use selfmotion_server::config::SimulationConfig;
+use selfmotion_server::robot::{Backend, KinematicBackend, RapierBackend};
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
@@ -18,12 +19,12 @@ fn step(c: &mut Criterion) {
         ("rapier_colliders_no_floor", false, true),
         ("baseline_rapier_bare_multibody", false, false),
     ] {
-        let config = RapierConfig {
+        let config = SimulationConfig {
             ground,
             colliders,
             ..Default::default()
         };
-        let mut sim = RapierBackend::new(&chain, &Q0, &config).unwrap();
+        let mut sim = RapierBackend::new(&chain, &Q0, 0.001, &config).unwrap();
         let mut k = 0u64;
         g.bench_function(name, |b| {
             b.iter(|| {

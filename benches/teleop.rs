@@ -8,7 +8,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
 use selfmotion_kinematics::{Chain, JointGroups, KinematicsState};
-use selfmotion_server::{HandInput, MeasuredState, OperatorInput, Teleop, TeleopConfig};
+use selfmotion_server::{Hand, MeasuredState, OperatorInput, Teleop, TeleopConfig};
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
@@ -39,8 +39,8 @@ fn step(c: &mut Criterion) {
                 let input = OperatorInput {
                     seq,
                     timestamp: 0.0,
-                    right: HandInput::at([0.3 + s, -0.1, 1.0], level, right_trigger),
-                    left: HandInput::at(
+                    right: Hand::at([0.3 + s, -0.1, 1.0], level, right_trigger),
+                    left: Hand::at(
                         [0.0, 0.3, 1.0],
                         if seq % 2000 < 2 {
                             level

@@ -18,7 +18,7 @@ __all__ = [
     "RobotStateMsg",
     "FeedbackMsg",
     "JointCommandMsg",
-    "JointStateMsg",
+    "MeasuredStateMsg",
     "MESSAGES",
 ]
 
@@ -142,7 +142,7 @@ class JointCommandMsg(ctypes.Structure):
         return "selfmotion::JointCommand"
 
 
-class JointStateMsg(ctypes.Structure):
+class MeasuredStateMsg(ctypes.Structure):
     """Measured joint state from an external robot (service ``selfmotion/joint_state``)."""
 
     _fields_ = [
@@ -155,7 +155,7 @@ class JointStateMsg(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "selfmotion::JointState"
+        return "selfmotion::MeasuredState"
 
 
 #: Rust type name → mirror.
@@ -165,5 +165,5 @@ MESSAGES: dict[str, type[ctypes.Structure]] = {
     "RobotStateMsg": RobotStateMsg,
     "FeedbackMsg": FeedbackMsg,
     "JointCommandMsg": JointCommandMsg,
-    "JointStateMsg": JointStateMsg,
+    "MeasuredStateMsg": MeasuredStateMsg,
 }

@@ -10,7 +10,7 @@ import * as IWER from 'iwer';
 
 import { Connection } from './connection.js';
 import { Desktop } from './desktop.js';
-import { Panel } from './panel.js';
+import { Panel, setStatusTexts } from './panel.js';
 import { Scene } from './scene.js';
 import { STAND_AT, XRMode } from './xr.js';
 
@@ -61,6 +61,7 @@ async function main() {
 
   connection.addEventListener('welcome', (e) => {
     const w = e.detail;
+    setStatusTexts(w.statuses);
     panel.setup(w.robot.joints, w.robot.lower, w.robot.upper, w.robot.groups);
     scene.setScenario(w.scenario);
     fetch('robot.urdf')

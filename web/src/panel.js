@@ -5,21 +5,16 @@
 import * as THREE from 'three';
 
 const COLORS = { green: '#2fbf4f', red: '#e03131', magenta: '#d633d6' };
-const STATUS_TEXT = {
-  ok: 'ok',
-  no_input: 'waiting for input',
-  input_timeout: 'input timed out — holding',
-  halt_joint_limit: 'stopped: joint at its limit',
-  halt_singularity: 'stopped: singularity',
-  joint_limit_active: 'joint held at its limit',
-  singularity_damped: 'near a singularity (damped)',
-  no_group_selected: 'select a joint group first',
-  collision: 'stopped: collision',
-  backend_fault: 'robot not answering — holding',
-};
+// Status texts come from the server (`welcome.statuses`, built from Rust's StatusCode::describe):
+// the page keeps no copy of them.
+let statusText = {};
+
+export function setStatusTexts(table) {
+  statusText = table ?? {};
+}
 
 export function describeStatus(status, joint, names) {
-  const base = STATUS_TEXT[status] ?? status.replaceAll('_', ' ');
+  const base = statusText[status] ?? status.replaceAll('_', ' ');
   return joint != null && names[joint] ? `${base} (${names[joint]})` : base;
 }
 

@@ -1,7 +1,16 @@
 //! Joint limits and the helpers a limit monitor needs.
 
 use crate::error::ModelError;
-use crate::model::JointKind;
+
+/// The kind of a movable joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum JointKind {
+    /// A revolute joint with finite position limits.
+    Revolute,
+    /// A continuous (unbounded) revolute joint.
+    Continuous,
+}
 
 /// Which limit of a joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

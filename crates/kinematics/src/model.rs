@@ -5,7 +5,7 @@ use std::path::Path;
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Unit, Vector3};
 
 use crate::error::ModelError;
-use crate::limits::JointLimits;
+use crate::limits::{JointKind, JointLimits};
 
 /// The most movable joints a [`Chain`] may have. Fixed-size buffers of this length keep every
 /// kinematics call free of heap allocation.
@@ -19,16 +19,6 @@ pub const IIWA7_URDF: &str = include_str!("../../../urdf/iiwa7.urdf");
 pub const DEFAULT_BASE: &str = "link_0";
 /// Default tip (flange) link of a chain.
 pub const DEFAULT_TIP: &str = "link_ee";
-
-/// The kind of a movable joint.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum JointKind {
-    /// A revolute joint with finite position limits.
-    Revolute,
-    /// A continuous (unbounded) revolute joint.
-    Continuous,
-}
 
 /// One movable joint of a chain, as the user sees it.
 #[derive(Debug, Clone, PartialEq)]

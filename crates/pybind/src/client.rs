@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use pyo3::prelude::*;
-use selfmotion_server::client::Client;
+use selfmotion_server::ipc::client::Client;
 
 use crate::errors::{self, value_error};
 use crate::session::{PyFeedback, PyState, group, hand, load_config};

@@ -7,13 +7,13 @@ use pyo3::types::PyType;
 
 use selfmotion_kinematics::{GroupError, KinematicsError, ModelError};
 use selfmotion_server::ConfigError;
-use selfmotion_server::backend::BackendError;
-use selfmotion_server::client::ClientError;
-use selfmotion_server::log::LogError;
-use selfmotion_server::metrics::MetricsError;
-use selfmotion_server::recorder::RecorderError;
-use selfmotion_server::session::SessionError;
-use selfmotion_server::snapshot::SnapshotError;
+use selfmotion_server::apps::session::SessionError;
+use selfmotion_server::ipc::client::ClientError;
+use selfmotion_server::record::RecorderError;
+use selfmotion_server::record::reader::LogError;
+use selfmotion_server::robot::BackendError;
+use selfmotion_server::study::metrics::MetricsError;
+use selfmotion_server::wire::StateError;
 
 /// An instance of `selfmotion.errors.<class>` with `message`.
 pub fn raise(class: &str, message: impl Into<String>) -> PyErr {
@@ -72,7 +72,7 @@ pub fn recorder(e: RecorderError) -> PyErr {
 }
 
 /// A state-decoding error.
-pub fn snapshot(e: SnapshotError) -> PyErr {
+pub fn snapshot(e: StateError) -> PyErr {
     raise("ProtocolError", e.to_string())
 }
 
@@ -82,7 +82,7 @@ pub fn session(e: SessionError) -> PyErr {
         SessionError::Config(e) => config(e),
         SessionError::Backend(e) => backend(e),
         SessionError::Recorder(e) => recorder(e),
-        SessionError::Snapshot(e) => snapshot(e),
+        SessionError::State(e) => snapshot(e),
         SessionError::InvalidArgument { name, reason } => value_error(name, reason),
         SessionError::Finished => raise("SessionFinishedError", "the session is finished"),
         other => raise("SelfmotionError", other.to_string()),
@@ -94,7 +94,7 @@ pub fn client(e: ClientError) -> PyErr {
     match e {
         ClientError::Timeout { .. } => raise("ServerTimeoutError", e.to_string()),
         ClientError::InvalidArgument { name, reason } => value_error(name, reason),
-        ClientError::Snapshot(e) => snapshot(e),
+        ClientError::State(e) => snapshot(e),
         other => raise("IpcError", other.to_string()),
     }
 }

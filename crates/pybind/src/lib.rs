@@ -15,7 +15,9 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use selfmotion_server::{log, metrics, protocol};
+use selfmotion_server::record::reader as log;
+use selfmotion_server::study::metrics;
+use selfmotion_server::wire as protocol;
 
 use conv::{array1, array2, floats, point, points};
 

@@ -4,10 +4,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use selfmotion_server::HandInput;
-use selfmotion_server::server_config::{BackendKind, ServerConfig};
-use selfmotion_server::session::{Session, SessionBuilder};
-use selfmotion_server::snapshot::{FeedbackView, Snapshot};
+use selfmotion_server::Hand;
+use selfmotion_server::apps::session::{Session, SessionBuilder};
+use selfmotion_server::config::{BackendKind, ServerConfig};
+use selfmotion_server::wire::{FeedbackMsg, State};
 
 use crate::conv::{array1, floats, pose};
 use crate::errors::{self, type_error, value_error};
@@ -17,7 +17,7 @@ use crate::errors::{self, type_error, value_error};
 #[derive(Clone)]
 pub struct PyHand {
     /// The hand.
-    pub inner: HandInput,
+    pub inner: Hand,
 }
 
 #[pymethods]
@@ -32,7 +32,7 @@ impl PyHand {
         buttons: u32,
         tracked: bool,
     ) -> PyResult<Self> {
-        let mut inner = HandInput::at([0.0; 3], [0.0, 0.0, 0.0, 1.0], trigger);
+        let mut inner = Hand::at([0.0; 3], [0.0, 0.0, 0.0, 1.0], trigger);
         if let Some(p) = position {
             let (v, _) = floats(p, "position", &[Some(3)])?;
             inner.position = [v[0], v[1], v[2]];
@@ -87,7 +87,7 @@ impl PyHand {
 }
 
 /// A hand argument: `None` (untracked) or a `Hand`.
-pub fn hand(obj: Option<&Bound<'_, PyAny>>, arg: &str) -> PyResult<Option<HandInput>> {
+pub fn hand(obj: Option<&Bound<'_, PyAny>>, arg: &str) -> PyResult<Option<Hand>> {
     match obj {
         None => Ok(None),
         Some(o) if o.is_none() => Ok(None),
@@ -121,7 +121,7 @@ pub fn group(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
 #[pyclass(name = "State", module = "selfmotion._native", frozen)]
 pub struct PyState {
     /// The decoded state.
-    pub inner: Snapshot,
+    pub inner: State,
 }
 
 #[pymethods]
@@ -214,7 +214,7 @@ impl PyState {
 #[pyclass(name = "Feedback", module = "selfmotion._native", frozen)]
 pub struct PyFeedback {
     /// The decoded feedback.
-    pub inner: FeedbackView,
+    pub inner: FeedbackMsg,
 }
 
 #[pymethods]
@@ -226,49 +226,47 @@ impl PyFeedback {
 
     #[getter]
     fn normalized<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
-        array1(py, &self.inner.normalized)
+        array1(py, self.inner.normalized())
     }
 
     #[getter]
     fn joint_status(&self) -> Vec<&'static str> {
-        self.inner.joint_status.iter().map(|s| s.as_str()).collect()
+        self.inner.joint_statuses().map(|s| s.as_str()).collect()
     }
 
     #[getter]
     fn colors(&self) -> Vec<&'static str> {
-        self.inner.colors.iter().map(|c| c.as_str()).collect()
+        self.inner.colors().map(|c| c.as_str()).collect()
     }
 
     #[getter]
     fn hints(&self) -> Vec<i8> {
-        self.inner.hints.clone()
+        self.inner.group_hints().to_vec()
     }
 
     #[getter]
     fn singular(&self) -> bool {
-        self.inner.singular
+        self.inner.is_singular()
     }
 
     #[getter]
     fn haptic(&self) -> Option<(&'static str, f64, f64)> {
-        self.inner.haptic
+        self.inner
+            .haptic_pulse()
+            .map(|p| (p.hand.as_str(), p.amplitude, p.duration))
     }
 
     #[getter]
     fn group_residuals<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
-        array1(py, &self.inner.group_residuals)
+        array1(py, self.inner.residuals())
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Feedback(t={:.3}, colors={:?}, haptic={:?})",
             self.inner.t,
-            self.inner
-                .colors
-                .iter()
-                .map(|c| c.as_str())
-                .collect::<Vec<_>>(),
-            self.inner.haptic
+            self.inner.colors().map(|c| c.as_str()).collect::<Vec<_>>(),
+            self.haptic()
         )
     }
 }

@@ -5,7 +5,10 @@
 //! `cargo run --release -p selfmotion-server --example find_scenario -- [candidates] [seed]`
 
 use selfmotion_kinematics::Chain;
-use selfmotion_server::{OperatorScript, Scenario, Strategy, Teleop, TeleopConfig, run_trial};
+use selfmotion_server::robot::KinematicBackend;
+use selfmotion_server::{
+    Cycle, OperatorScript, Scenario, Strategy, Teleop, TeleopConfig, run_trial,
+};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -58,14 +61,19 @@ fn main() {
             sphere_radius: 0.03,
             hand_speed: 0.1,
         };
-        let mut teleop = Teleop::new(chain.clone(), TeleopConfig::default()).unwrap();
+        let cycle = || {
+            Cycle::new(
+                Teleop::new(chain.clone(), TeleopConfig::default()).unwrap(),
+                Box::new(KinematicBackend::new(&chain, &scenario.q_start(), 0.001)),
+            )
+        };
         let ee = run_trial(
-            &mut teleop,
+            &mut cycle(),
             &scenario,
             Strategy::EndEffectorOnly,
             &script,
             0.001,
-            |_, o| selfmotion_server::MeasuredState::at_rest(&o.q_cmd.as_slice()[..7]),
+            &mut (),
         );
         let Some(joint) = ee.stalled_joint else {
             continue;
@@ -75,12 +83,12 @@ fn main() {
             continue;
         }
         let ns = run_trial(
-            &mut teleop,
+            &mut cycle(),
             &scenario,
             Strategy::NullSpaceAdjust,
             &script,
             0.001,
-            |_, o| selfmotion_server::MeasuredState::at_rest(&o.q_cmd.as_slice()[..7]),
+            &mut (),
         );
         if !ns.completed {
             continue;

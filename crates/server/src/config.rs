@@ -1,322 +1,377 @@
-//! Settings of the teleoperation core, with every default built in.
-//!
-//! Angles in a configuration file are in degrees (it is a user interface); everything is
-//! converted to radians once, when the configuration is validated.
+//! The `selfmotion` server's TOML configuration: plain data, one type per concern, every
+//! default built in, deserialised directly. Building things from it (the robot model, the
+//! backends, the recorder) is done in [`apps`](crate::apps).
+
+use std::path::PathBuf;
 
 use serde::Deserialize;
-use thiserror::Error;
 
-use selfmotion_kinematics::{Damping, GroupError, JointGroups};
+use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP};
 
-/// What the controllers do at a joint limit or a singularity.
+use crate::core::config::{ConfigError, TeleopConfig};
+use crate::study::scenario::Scenario;
+
+/// Which robot the server drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum LimitPolicy {
-    /// The thesis baseline: a step that would cross a joint limit stops the arm at the limit, a
-    /// step into a singularity is not executed.
-    #[default]
-    Halt,
-    /// Damped least squares near singularities; a joint that reaches its limit is taken out of
-    /// the solution so the other joints carry on with the task.
-    Damped,
-}
-
-/// How the left hand's twist turns into the null-space speed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum TwistMode {
-    /// `k ∈ {−1, 0, +1}` (thesis eq. 13) at the full group speed.
-    #[default]
-    Discrete,
-    /// Speed grows linearly from the deadband to `twist_full_deg`.
-    Proportional,
-}
-
-/// Clutch thresholds of the analog triggers (0..1), with hysteresis.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ClutchConfig {
-    /// A trigger at or above this engages.
-    pub engage: f64,
-    /// An engaged trigger at or below this releases.
-    pub release: f64,
-}
-
-impl Default for ClutchConfig {
-    fn default() -> Self {
-        ClutchConfig {
-            engage: 0.6,
-            release: 0.4,
-        }
-    }
-}
-
-/// End-effector controller settings.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EndEffectorConfig {
-    /// Position error gain, 1/s.
-    pub position_gain: f64,
-    /// Orientation error gain, 1/s.
-    pub orientation_gain: f64,
-    /// σ_min(J) below which the arm counts as singular.
-    pub singular_threshold: f64,
-    /// σ below which damping ramps in (damped policy).
-    pub damping_threshold: f64,
-    /// Damping at σ_min = 0 (damped policy).
-    pub damping_max: f64,
-}
-
-impl Default for EndEffectorConfig {
-    fn default() -> Self {
-        EndEffectorConfig {
-            position_gain: 20.0,
-            orientation_gain: 20.0,
-            singular_threshold: 0.02,
-            damping_threshold: 0.08,
-            damping_max: 0.06,
-        }
-    }
-}
-
-/// Null-space controller settings.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NullSpaceConfig {
-    /// Whether the left hand may engage null-space control at all (`false`: end-effector control
-    /// only, the thesis' condition 1).
-    pub enabled: bool,
-    /// Gain holding the flange at its latched position, 1/s.
-    pub position_gain: f64,
-    /// Joint-space speed ω along the unit group vector, rad/s.
-    pub speed: f64,
-    /// Twist (degrees) below which k = 0.
-    pub twist_deadband_deg: f64,
-    /// Twist (degrees) at which proportional mode reaches full speed.
-    pub twist_full_deg: f64,
-    /// Discrete or proportional speed.
-    pub twist_mode: TwistMode,
-    /// σ_min(J_p) below which the position task counts as singular.
-    pub singular_threshold: f64,
-}
-
-impl Default for NullSpaceConfig {
-    fn default() -> Self {
-        NullSpaceConfig {
-            enabled: true,
-            position_gain: 20.0,
-            speed: 0.5,
-            twist_deadband_deg: 15.0,
-            twist_full_deg: 60.0,
-            twist_mode: TwistMode::Discrete,
-            singular_threshold: 0.01,
-        }
-    }
-}
-
-/// Limit and singularity monitor settings.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MonitorConfig {
-    /// A joint closer than this to a limit (degrees) is "near".
-    pub near_limit_deg: f64,
-    /// A joint closer than this to a limit (degrees) is "at" it.
-    pub at_limit_deg: f64,
-    /// Haptic pulse amplitude, 0..1.
-    pub haptic_amplitude: f64,
-    /// Haptic pulse duration, milliseconds.
-    pub haptic_duration_ms: f64,
-}
-
-impl Default for MonitorConfig {
-    fn default() -> Self {
-        MonitorConfig {
-            near_limit_deg: 10.0,
-            at_limit_deg: 0.05,
-            haptic_amplitude: 0.6,
-            haptic_duration_ms: 60.0,
-        }
-    }
-}
-
-/// Input validation settings.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct InputConfig {
-    /// No new input for longer than this (seconds) holds the arm (MoveIt Servo's default 0.1 s).
-    pub timeout: f64,
-    /// Allowed deviation of a quaternion's norm from 1.
-    pub quaternion_tolerance: f64,
-}
-
-impl Default for InputConfig {
-    fn default() -> Self {
-        InputConfig {
-            timeout: 0.1,
-            quaternion_tolerance: 1e-3,
-        }
-    }
-}
-
-/// All settings of the teleoperation core.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TeleopConfig {
-    /// Halt (thesis) or damped.
-    pub limit_policy: LimitPolicy,
-    /// Trigger thresholds.
-    pub clutch: ClutchConfig,
-    /// End-effector controller.
-    pub end_effector: EndEffectorConfig,
-    /// Null-space controller.
-    pub null_space: NullSpaceConfig,
-    /// Monitor.
-    pub monitor: MonitorConfig,
-    /// Input validation.
-    pub input: InputConfig,
-    /// Joint groups as lists of 0-based joint indices (default: the thesis' four iiwa groups).
-    pub groups: Vec<Vec<usize>>,
-}
-
-impl Default for TeleopConfig {
-    fn default() -> Self {
-        TeleopConfig {
-            limit_policy: LimitPolicy::Halt,
-            clutch: ClutchConfig::default(),
-            end_effector: EndEffectorConfig::default(),
-            null_space: NullSpaceConfig::default(),
-            monitor: MonitorConfig::default(),
-            input: InputConfig::default(),
-            groups: vec![vec![0, 1, 2], vec![1, 3, 5], vec![0, 3, 4], vec![6]],
-        }
-    }
-}
-
-/// Why a configuration was refused.
-#[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
-pub enum ConfigError {
-    /// The TOML could not be parsed, or has an unknown key or a value of the wrong type.
-    #[error("invalid configuration: {0}")]
-    Parse(String),
-    /// A value is out of its range.
-    #[error("invalid value for `{field}`: {reason}")]
-    InvalidValue {
-        /// Dotted name of the setting.
-        field: &'static str,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The joint groups do not fit the robot.
-    #[error("invalid `groups`: {0}")]
-    Groups(#[from] GroupError),
+pub enum BackendKind {
+    /// The rapier3d simulation.
+    #[default]
+    Rapier,
+    /// Ideal kinematic joints.
+    Kinematic,
+    /// Another process, over the joint command / joint state services.
+    External,
 }
 
-impl TeleopConfig {
-    /// Parses TOML; missing keys take their defaults, unknown keys are errors.
+impl BackendKind {
+    /// Every backend, in the order the command line lists them.
+    pub const ALL: [BackendKind; 3] = [
+        BackendKind::Rapier,
+        BackendKind::Kinematic,
+        BackendKind::External,
+    ];
+
+    /// `"rapier"`, `"kinematic"` or `"external"` (as in the TOML and on the command line).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BackendKind::Rapier => "rapier",
+            BackendKind::Kinematic => "kinematic",
+            BackendKind::External => "external",
+        }
+    }
+}
+
+impl std::str::FromStr for BackendKind {
+    type Err = ConfigError;
+
+    /// Parses a backend name.
     ///
     /// ```
-    /// use selfmotion_server::TeleopConfig;
-    /// let c = TeleopConfig::from_toml("limit_policy = \"damped\"\n[input]\ntimeout = 0.2").unwrap();
-    /// assert_eq!(c.input.timeout, 0.2);
-    /// assert!(TeleopConfig::from_toml("[input]\ntimeuot = 0.2").is_err());
+    /// use selfmotion_server::config::BackendKind;
+    /// assert_eq!("kinematic".parse::<BackendKind>().unwrap(), BackendKind::Kinematic);
+    /// assert!("ros".parse::<BackendKind>().is_err());
+    /// ```
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        BackendKind::ALL
+            .into_iter()
+            .find(|b| b.as_str() == s)
+            .ok_or_else(|| ConfigError::InvalidValue {
+                field: "backend",
+                reason: format!("unknown backend `{s}` (rapier, kinematic or external)"),
+            })
+    }
+}
+
+impl std::fmt::Display for BackendKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Robot model.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// URDF file; `None` = the embedded iiwa 7.
+    pub urdf: Option<PathBuf>,
+    /// Base link.
+    pub base_link: String,
+    /// Tip link.
+    pub tip_link: String,
+    /// Start configuration, degrees; `None` = the thesis scenario's start (iiwa) or all zeros.
+    pub q_start_deg: Option<Vec<f64>>,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        RobotConfig {
+            urdf: None,
+            base_link: DEFAULT_BASE.into(),
+            tip_link: DEFAULT_TIP.into(),
+            q_start_deg: None,
+        }
+    }
+}
+
+/// The simulated arm (rapier3d), section `[simulation]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationConfig {
+    /// Physics substeps per control period (default 1).
+    pub substeps: usize,
+    /// Constraint-solver iterations per substep (default 2: the joints are reduced coordinates,
+    /// so only the motors, limits and contacts are iterated; 2 keeps the tracking and limit tests
+    /// passing at about 60 % of the cost of rapier's default 4, and 1 lets limits overshoot).
+    pub solver_iterations: usize,
+    /// Position-motor stiffness per joint, N·m/rad; empty = 600 × the joint's effort limit.
+    pub stiffness: Vec<f64>,
+    /// Position-motor damping per joint, N·m·s/rad; empty = 1 % of the stiffness.
+    pub damping: Vec<f64>,
+    /// Gravity along −z, m/s² (default 9.81).
+    pub gravity: f64,
+    /// Whether there is a floor at z = 0 (default true).
+    pub ground: bool,
+    /// Whether links get colliders from the URDF `<collision>` elements (default true; without
+    /// them no contact is detected).
+    pub colliders: bool,
+    /// Deceleration the motor-target generator plans with when it approaches the command,
+    /// rad/s² (default 100): the target brakes so the arm arrives without overshoot.
+    pub braking: f64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        SimulationConfig {
+            substeps: 1,
+            solver_iterations: 2,
+            stiffness: Vec::new(),
+            damping: Vec::new(),
+            gravity: 9.81,
+            ground: true,
+            colliders: true,
+            braking: 100.0,
+        }
+    }
+}
+
+/// iceoryx2 service names.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServiceNames {
+    /// Operator input (in).
+    pub input: String,
+    /// Robot state (out).
+    pub state: String,
+    /// Operator feedback (out).
+    pub feedback: String,
+    /// Joint command (out, for the external backend).
+    pub joint_command: String,
+    /// Joint state (in, from an external robot).
+    pub joint_state: String,
+    /// Event service: notified after every published state.
+    pub event: String,
+}
+
+impl Default for ServiceNames {
+    fn default() -> Self {
+        ServiceNames {
+            input: "selfmotion/input".into(),
+            state: "selfmotion/state".into(),
+            feedback: "selfmotion/feedback".into(),
+            joint_command: "selfmotion/joint_command".into(),
+            joint_state: "selfmotion/joint_state".into(),
+            event: "selfmotion/event".into(),
+        }
+    }
+}
+
+/// Loop timing and real-time settings.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopConfig {
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// A cycle whose compute time exceeds this many microseconds counts as an overrun.
+    pub overrun_budget_us: f64,
+    /// SCHED_FIFO priority to ask for (1–99); 0 disables real-time scheduling.
+    pub realtime_priority: i32,
+    /// CPU to pin the loop to, if any.
+    pub cpu: Option<usize>,
+    /// Lock the process memory (mlockall).
+    pub lock_memory: bool,
+    /// Most inputs taken from the input service per cycle (the rest are discarded, newest kept).
+    pub max_inputs_per_cycle: usize,
+    /// An external robot silent for longer than this (s) holds the loop.
+    pub external_timeout: f64,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            rate_hz: 1000.0,
+            overrun_budget_us: 500.0,
+            realtime_priority: 80,
+            cpu: None,
+            lock_memory: true,
+            max_inputs_per_cycle: 64,
+            external_timeout: 0.1,
+        }
+    }
+}
+
+/// Recording settings.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecordingConfig {
+    /// Ring capacity, records.
+    pub ring_capacity: usize,
+    /// Write `/tf` for every n-th state.
+    pub tf_every: u64,
+    /// Key/value pairs written as the `selfmotion.session` metadata record (study, participant,
+    /// condition, trial, …).
+    pub metadata: std::collections::BTreeMap<String, String>,
+}
+
+impl Default for RecordingConfig {
+    fn default() -> Self {
+        RecordingConfig {
+            ring_capacity: 1 << 16,
+            tf_every: 10,
+            metadata: std::collections::BTreeMap::new(),
+        }
+    }
+}
+
+/// Everything `selfmotion serve` and `selfmotion demo` read from `--config`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServerConfig {
+    /// Backend.
+    pub backend: BackendKind,
+    /// Robot model.
+    pub robot: RobotConfig,
+    /// Control core.
+    pub teleop: TeleopConfig,
+    /// Simulation.
+    pub simulation: SimulationConfig,
+    /// Loop.
+    #[serde(rename = "loop")]
+    pub loop_: LoopConfig,
+    /// Services.
+    pub services: ServiceNames,
+    /// Recording.
+    pub recording: RecordingConfig,
+}
+
+impl ServerConfig {
+    /// Parses TOML; unknown keys and wrong types are errors that name the key.
+    ///
+    /// ```
+    /// use selfmotion_server::config::ServerConfig;
+    /// let c = ServerConfig::from_toml("backend = \"kinematic\"\n[loop]\nrate_hz = 500.0").unwrap();
+    /// assert_eq!(c.loop_.rate_hz, 500.0);
+    /// let err = ServerConfig::from_toml("[loop]\nrate = 5").unwrap_err().to_string();
+    /// assert!(err.contains("rate"));
     /// ```
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))
+        let c: ServerConfig =
+            toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        c.check()?;
+        Ok(c)
     }
 
-    /// Checks every value and builds the joint groups for a chain with `dof` joints.
-    pub fn validate(&self, dof: usize) -> Result<JointGroups, ConfigError> {
-        fn positive(field: &'static str, v: f64) -> Result<(), ConfigError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::InvalidValue {
-                    field,
-                    reason: format!("{v} must be finite and positive"),
-                })
-            }
-        }
-        fn non_negative(field: &'static str, v: f64) -> Result<(), ConfigError> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::InvalidValue {
-                    field,
-                    reason: format!("{v} must be finite and non-negative"),
-                })
-            }
-        }
-        let c = &self.clutch;
-        if !(c.release.is_finite()
-            && c.engage.is_finite()
-            && 0.0 < c.release
-            && c.release < c.engage
-            && c.engage <= 1.0)
-        {
-            return Err(ConfigError::InvalidValue {
-                field: "clutch",
-                reason: format!(
-                    "need 0 < release ({}) < engage ({}) ≤ 1",
-                    c.release, c.engage
-                ),
-            });
-        }
-        let e = &self.end_effector;
-        positive("end_effector.position_gain", e.position_gain)?;
-        positive("end_effector.orientation_gain", e.orientation_gain)?;
-        non_negative("end_effector.singular_threshold", e.singular_threshold)?;
-        non_negative("end_effector.damping_threshold", e.damping_threshold)?;
-        non_negative("end_effector.damping_max", e.damping_max)?;
-        let n = &self.null_space;
-        positive("null_space.position_gain", n.position_gain)?;
-        positive("null_space.speed", n.speed)?;
-        non_negative("null_space.twist_deadband_deg", n.twist_deadband_deg)?;
-        non_negative("null_space.singular_threshold", n.singular_threshold)?;
-        if !(n.twist_full_deg.is_finite()
-            && n.twist_full_deg > n.twist_deadband_deg
-            && n.twist_full_deg <= 180.0)
-        {
-            return Err(ConfigError::InvalidValue {
-                field: "null_space.twist_full_deg",
-                reason: format!(
-                    "{} must lie above the deadband and at most 180",
-                    n.twist_full_deg
-                ),
-            });
-        }
-        let m = &self.monitor;
-        non_negative("monitor.at_limit_deg", m.at_limit_deg)?;
-        if !(m.near_limit_deg.is_finite() && m.near_limit_deg >= m.at_limit_deg) {
-            return Err(ConfigError::InvalidValue {
-                field: "monitor.near_limit_deg",
-                reason: format!(
-                    "{} must be finite and at least at_limit_deg",
-                    m.near_limit_deg
-                ),
-            });
-        }
-        if !(m.haptic_amplitude.is_finite() && (0.0..=1.0).contains(&m.haptic_amplitude)) {
-            return Err(ConfigError::InvalidValue {
-                field: "monitor.haptic_amplitude",
-                reason: format!("{} must lie in 0..1", m.haptic_amplitude),
-            });
-        }
-        non_negative("monitor.haptic_duration_ms", m.haptic_duration_ms)?;
-        positive("input.timeout", self.input.timeout)?;
-        positive(
-            "input.quaternion_tolerance",
-            self.input.quaternion_tolerance,
-        )?;
-        let lists: Vec<&[usize]> = self.groups.iter().map(|g| g.as_slice()).collect();
-        Ok(JointGroups::new(dof, &lists)?)
+    /// Reads a TOML file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::Parse(format!("{}: {e}", path.display())))?;
+        Self::from_toml(&text)
     }
 
-    /// The damping schedule of the damped policy.
-    pub fn damping(&self) -> Damping {
-        Damping {
-            threshold: self.end_effector.damping_threshold,
-            lambda_max: self.end_effector.damping_max,
+    fn check(&self) -> Result<(), ConfigError> {
+        let l = &self.loop_;
+        if !(l.rate_hz.is_finite() && (1.0..=10_000.0).contains(&l.rate_hz)) {
+            return Err(ConfigError::InvalidValue {
+                field: "loop.rate_hz",
+                reason: format!("{} must lie in 1..10000", l.rate_hz),
+            });
         }
+        if !(l.overrun_budget_us.is_finite() && l.overrun_budget_us > 0.0) {
+            return Err(ConfigError::InvalidValue {
+                field: "loop.overrun_budget_us",
+                reason: "must be positive".into(),
+            });
+        }
+        if !(0..=99).contains(&l.realtime_priority) {
+            return Err(ConfigError::InvalidValue {
+                field: "loop.realtime_priority",
+                reason: "must lie in 0..99".into(),
+            });
+        }
+        if l.max_inputs_per_cycle == 0 {
+            return Err(ConfigError::InvalidValue {
+                field: "loop.max_inputs_per_cycle",
+                reason: "must be at least 1".into(),
+            });
+        }
+        if !(l.external_timeout.is_finite() && l.external_timeout > 0.0) {
+            return Err(ConfigError::InvalidValue {
+                field: "loop.external_timeout",
+                reason: "must be positive".into(),
+            });
+        }
+        let s = &self.simulation;
+        if s.substeps == 0
+            || s.solver_iterations == 0
+            || !s.gravity.is_finite()
+            || !(s.braking.is_finite() && s.braking > 0.0)
+        {
+            return Err(ConfigError::InvalidValue {
+                field: "simulation",
+                reason: "substeps and solver_iterations ≥ 1, gravity finite, braking positive"
+                    .into(),
+            });
+        }
+        if self.recording.ring_capacity < 2 || self.recording.tf_every == 0 {
+            return Err(ConfigError::InvalidValue {
+                field: "recording",
+                reason: "ring_capacity ≥ 2 and tf_every ≥ 1".into(),
+            });
+        }
+        for name in [
+            &self.services.input,
+            &self.services.state,
+            &self.services.feedback,
+            &self.services.joint_command,
+            &self.services.joint_state,
+            &self.services.event,
+        ] {
+            if name.is_empty() {
+                return Err(ConfigError::InvalidValue {
+                    field: "services",
+                    reason: "service names must not be empty".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The control period, s.
+    pub fn period(&self) -> f64 {
+        1.0 / self.loop_.rate_hz
+    }
+
+    /// The robot model.
+    pub fn chain(&self) -> Result<Chain, ConfigError> {
+        let r = &self.robot;
+        let chain = match &r.urdf {
+            Some(path) => Chain::from_urdf_file(path, &r.base_link, &r.tip_link),
+            None => {
+                Chain::from_urdf_str(selfmotion_kinematics::IIWA7_URDF, &r.base_link, &r.tip_link)
+            }
+        };
+        let chain = chain.map_err(|e| ConfigError::InvalidValue {
+            field: "robot",
+            reason: e.to_string(),
+        })?;
+        self.teleop.validate(chain.dof())?;
+        Ok(chain)
+    }
+
+    /// The start configuration, radians.
+    pub fn q_start(&self, chain: &Chain) -> Result<Vec<f64>, ConfigError> {
+        let q = match &self.robot.q_start_deg {
+            Some(deg) => deg.iter().map(|d| d.to_radians()).collect(),
+            None if self.robot.urdf.is_none() && chain.dof() == 7 => Scenario::thesis().q_start(),
+            None => vec![0.0; chain.dof()],
+        };
+        if q.len() != chain.dof() || q.iter().any(|v| !v.is_finite()) {
+            return Err(ConfigError::InvalidValue {
+                field: "robot.q_start_deg",
+                reason: format!("needs {} finite values", chain.dof()),
+            });
+        }
+        Ok(q)
     }
 }

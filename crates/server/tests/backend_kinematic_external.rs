@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 
 use selfmotion_kinematics::{Chain, joint_vector};
 use selfmotion_server::MeasuredState;
-use selfmotion_server::backend::{
+use selfmotion_server::robot::{
     Backend, BackendError, ExternalBackend, ExternalLink, JointCommand, KinematicBackend,
 };
 

@@ -2,12 +2,13 @@
 #![allow(clippy::needless_range_loop)] // index-heavy joint checks read best with indices
 
 use selfmotion_kinematics::{Chain, joint_vector};
-use selfmotion_server::backend::{Backend, RapierBackend, RapierConfig};
+use selfmotion_server::config::SimulationConfig;
+use selfmotion_server::robot::{Backend, RapierBackend};
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
 fn arm(q0: &[f64]) -> RapierBackend {
-    RapierBackend::new(&Chain::iiwa7(), q0, &RapierConfig::default()).unwrap()
+    RapierBackend::new(&Chain::iiwa7(), q0, 0.001, &SimulationConfig::default()).unwrap()
 }
 
 #[test]

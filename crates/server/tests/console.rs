@@ -5,26 +5,28 @@ use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::PathBuf;
 
-use selfmotion_server::console::messages::{FrameError, MAX_FRAME_BYTES, PageFrame, Role, parse};
+use selfmotion_server::config::ServerConfig;
+use selfmotion_server::console::messages::{
+    MAX_MESSAGE_BYTES, MessageError, PageMessage, Role, parse,
+};
 use selfmotion_server::console::{Console, ConsoleOptions};
-use selfmotion_server::server_config::ServerConfig;
 
 #[test]
 fn valid_frames_parse() {
     assert_eq!(
         parse(r#"{"type":"hello","role":"watch"}"#, 4).unwrap(),
-        PageFrame::Hello(Role::Watch)
+        PageMessage::Hello(Role::Watch)
     );
     assert_eq!(
         parse(r#"{"type":"release"}"#, 4).unwrap(),
-        PageFrame::Release
+        PageMessage::Release
     );
     let input = parse(
         r#"{"type":"input","seq":3,"right":{"position":[0.1,0.2,0.3],"orientation":[0,0,0,1],"trigger":1},"left":null,"group":2}"#,
         4,
     )
     .unwrap();
-    let PageFrame::Input(i) = input else {
+    let PageMessage::Input(i) = input else {
         panic!("not an input: {input:?}")
     };
     assert_eq!((i.seq, i.group), (3, Some(2)));
@@ -65,7 +67,7 @@ fn malformed_frames_are_refused_with_a_code() {
         (
             format!(
                 r#"{{"type":"input","seq":1,"right":{hand},"x":"{}"}}"#,
-                "a".repeat(MAX_FRAME_BYTES)
+                "a".repeat(MAX_MESSAGE_BYTES)
             ),
             "oversized",
         ),
@@ -73,12 +75,12 @@ fn malformed_frames_are_refused_with_a_code() {
     for (text, code) in cases {
         let err = parse(&text, 4).unwrap_err();
         assert_eq!(err.code(), code, "{text:.80}: {err}");
-        let frame: serde_json::Value = serde_json::from_str(&err.frame()).unwrap();
+        let frame: serde_json::Value = serde_json::from_str(&err.to_json()).unwrap();
         assert_eq!(frame["type"], "error");
         assert_eq!(frame["code"], code);
     }
     assert_eq!(
-        FrameError::OutOfOrder { last: 5, got: 5 }.code(),
+        MessageError::OutOfOrder { last: 5, got: 5 }.code(),
         "out_of_order"
     );
 }
@@ -170,6 +172,10 @@ fn gateway_off_localhost_requires_the_token_and_reports_no_server() {
         serde_json::from_str(ws.read().unwrap().to_text().unwrap()).unwrap();
     assert_eq!(welcome["type"], "welcome");
     assert_eq!(welcome["robot"]["joints"].as_array().unwrap().len(), 7);
+    // The page's status texts come from Rust, one for every status code.
+    for code in selfmotion_server::StatusCode::ALL {
+        assert_eq!(welcome["statuses"][code.as_str()], code.describe());
+    }
     let next: serde_json::Value =
         serde_json::from_str(ws.read().unwrap().to_text().unwrap()).unwrap();
     assert_eq!(next["code"], "no_server");

@@ -1,7 +1,7 @@
 //! Trajectory accuracy, completion time, effort and van der Laan scores on hand-made inputs with known answers.
 
 use nalgebra::Vector3;
-use selfmotion_server::metrics::{
+use selfmotion_server::study::metrics::{
     MetricsError, completion_time, effort, effort_samples, trajectory_accuracy, van_der_laan,
 };
 

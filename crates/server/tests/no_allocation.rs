@@ -10,7 +10,7 @@ use common::*;
 use counting_allocator::{CountingAllocator, allocations};
 use nalgebra::{UnitQuaternion, Vector3};
 use selfmotion_kinematics::Chain;
-use selfmotion_server::{HandInput, LimitPolicy, MeasuredState, Teleop, TeleopConfig};
+use selfmotion_server::{Hand, LimitPolicy, MeasuredState, Teleop, TeleopConfig};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -34,7 +34,7 @@ fn teleop_step_does_not_allocate() {
             // EE towards the elbow limit, then null space, then bad input and silence.
             let (rt, lt) = if seq < 1500 { (1.0, 0.0) } else { (0.0, 1.0) };
             let right = right_hand([-0.1 * s, 0.0, 1.0 - 0.1 * s], rt);
-            let left = HandInput::at(
+            let left = Hand::at(
                 [0.0, 0.3, 1.0],
                 if seq < 1600 {
                     LEVEL

@@ -1,10 +1,10 @@
 //! The message layouts documented in docs/protocol.md match the Rust structs (sizes, type names),
 //! and conversions round-trip.
 
-use selfmotion_server::protocol::{
-    FeedbackMsg, HandMsg, JointCommandMsg, JointStateMsg, OperatorInputMsg, RobotStateMsg,
+use selfmotion_server::wire::{
+    FeedbackMsg, HandMsg, JointCommandMsg, MeasuredStateMsg, OperatorInputMsg, RobotStateMsg,
 };
-use selfmotion_server::{HandInput, OperatorInput};
+use selfmotion_server::{Hand, OperatorInput};
 
 fn documented_size(doc: &str, type_name: &str) -> usize {
     let heading = format!("### `{type_name}` (");
@@ -44,8 +44,8 @@ fn documented_sizes_match_the_structs() {
         size_of::<JointCommandMsg>()
     );
     assert_eq!(
-        documented_size(&doc, "selfmotion::JointState"),
-        size_of::<JointStateMsg>()
+        documented_size(&doc, "selfmotion::MeasuredState"),
+        size_of::<MeasuredStateMsg>()
     );
 }
 
@@ -57,7 +57,7 @@ fn type_names_are_explicit() {
         assert_eq!(RobotStateMsg::type_name(), "selfmotion::RobotState");
         assert_eq!(FeedbackMsg::type_name(), "selfmotion::Feedback");
         assert_eq!(JointCommandMsg::type_name(), "selfmotion::JointCommand");
-        assert_eq!(JointStateMsg::type_name(), "selfmotion::JointState");
+        assert_eq!(MeasuredStateMsg::type_name(), "selfmotion::MeasuredState");
     }
 }
 
@@ -66,8 +66,8 @@ fn input_round_trips_and_negative_group_means_none() {
     let input = OperatorInput {
         seq: 42,
         timestamp: 1.5,
-        right: HandInput::at([0.1, 0.2, 0.3], [0.0, 0.0, 0.0, 1.0], 0.7),
-        left: HandInput::ABSENT,
+        right: Hand::at([0.1, 0.2, 0.3], [0.0, 0.0, 0.0, 1.0], 0.7),
+        left: Hand::ABSENT,
         group: Some(2),
     };
     let msg = OperatorInputMsg::from_input(&input, 3);

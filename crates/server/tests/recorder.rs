@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 
 use common::*;
 use selfmotion_kinematics::Chain;
-use selfmotion_server::protocol::{CycleStats, FeedbackMsg, OperatorInputMsg, RobotStateMsg};
-use selfmotion_server::recorder::{Record, Recorder};
-use selfmotion_server::{HandInput, MeasuredState};
+use selfmotion_server::CycleStats;
+use selfmotion_server::record::{Record, Recorder};
+use selfmotion_server::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
+use selfmotion_server::{Hand, MeasuredState};
 
 /// Counts messages per topic until the end of the file or the first unreadable record.
 fn count(path: &std::path::Path) -> (BTreeMap<String, usize>, Vec<serde_json::Value>) {
@@ -32,7 +33,7 @@ fn run(recorder: &mut Recorder, cycles: u64) {
         let inp = input(
             seq,
             right_hand([0.3, 0.0, 1.0 + 1e-4 * seq as f64], 1.0),
-            HandInput::ABSENT,
+            Hand::ABSENT,
             None,
         );
         let out = teleop.step(Some(&inp), &m, DT);
@@ -95,10 +96,10 @@ fn file_is_readable_up_to_the_last_flush_while_still_being_written() {
     let path = dir.join("open.mcap");
     let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 10).unwrap();
     run(&mut recorder, 500);
-    std::thread::sleep(selfmotion_server::recorder::FLUSH_INTERVAL * 3);
+    std::thread::sleep(selfmotion_server::record::FLUSH_INTERVAL * 3);
     // Record one more so the writer wakes and flushes, then read the footer-less file.
     run(&mut recorder, 1);
-    std::thread::sleep(selfmotion_server::recorder::FLUSH_INTERVAL * 2);
+    std::thread::sleep(selfmotion_server::record::FLUSH_INTERVAL * 2);
     let (counts, _) = count(&path);
     assert!(
         counts.get("/state").copied().unwrap_or(0) >= 500,

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use selfmotion_server::{HandInput, MeasuredState, Mode, OperatorInput, StatusCode};
+use selfmotion_server::{Hand, MeasuredState, Mode, OperatorInput, StatusCode};
 
 /// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`.
 fn refused(bad: OperatorInput, expected: StatusCode) {
@@ -16,7 +16,7 @@ fn refused(bad: OperatorInput, expected: StatusCode) {
             Some(&input(
                 seq,
                 right_hand([0.01 * seq as f64, 0.0, 1.0], 1.0),
-                HandInput::ABSENT,
+                Hand::ABSENT,
                 None,
             )),
             &m,
@@ -33,12 +33,7 @@ fn refused(bad: OperatorInput, expected: StatusCode) {
 }
 
 fn good(seq: u64) -> OperatorInput {
-    input(
-        seq,
-        right_hand([0.6, 0.0, 1.0], 1.0),
-        HandInput::ABSENT,
-        None,
-    )
+    input(seq, right_hand([0.6, 0.0, 1.0], 1.0), Hand::ABSENT, None)
 }
 
 #[test]

@@ -4,23 +4,26 @@
 
 mod common;
 
-use common::follow;
+use common::kinematic_cycle;
 use selfmotion_kinematics::Chain;
-use selfmotion_server::backend::{Backend, RapierBackend, RapierConfig};
-use selfmotion_server::{OperatorScript, Scenario, Strategy, Teleop, TeleopConfig, run_trial};
+use selfmotion_server::config::SimulationConfig;
+use selfmotion_server::robot::RapierBackend;
+use selfmotion_server::{
+    Cycle, CycleReport, CycleSink, OperatorScript, Scenario, Strategy, Teleop, TeleopConfig,
+    run_trial,
+};
 
 #[test]
 fn scenario_stalls_with_halt_and_completes_with_null_space_adjustment() {
     let scenario = Scenario::thesis();
-    let mut teleop = Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap();
     let script = OperatorScript::default();
     let ee = run_trial(
-        &mut teleop,
+        &mut kinematic_cycle(&scenario.q_start()),
         &scenario,
         Strategy::EndEffectorOnly,
         &script,
         0.001,
-        |_, o| follow(o),
+        &mut (),
     );
     assert!(!ee.completed);
     let joint = ee.stalled_joint.expect("stalls");
@@ -29,12 +32,12 @@ fn scenario_stalls_with_halt_and_completes_with_null_space_adjustment() {
     assert!((0.6..=0.9).contains(&f), "stalled at {f}");
 
     let ns = run_trial(
-        &mut teleop,
+        &mut kinematic_cycle(&scenario.q_start()),
         &scenario,
         Strategy::NullSpaceAdjust,
         &script,
         0.001,
-        |_, o| follow(o),
+        &mut (),
     );
     assert!(
         ns.completed,
@@ -62,43 +65,53 @@ fn bad_scenarios_are_refused() {
 fn scenario_behaves_the_same_on_the_rapier_arm() {
     let chain = Chain::iiwa7();
     let scenario = Scenario::thesis();
-    let mut teleop = Teleop::new(chain.clone(), TeleopConfig::default()).unwrap();
     let script = OperatorScript::default();
+    /// The worst tracking error and whether a contact was ever reported.
+    #[derive(Default)]
+    struct Tracking {
+        worst: f64,
+        contact: bool,
+    }
+    impl CycleSink for Tracking {
+        fn cycle(&mut self, r: &CycleReport) {
+            for i in 0..7 {
+                self.worst = self.worst.max((r.measured.q[i] - r.output.q_cmd[i]).abs());
+            }
+            self.contact |= r.measured.collision;
+        }
+    }
     for (strategy, completes) in [
         (Strategy::EndEffectorOnly, false),
         (Strategy::NullSpaceAdjust, true),
     ] {
-        let mut sim =
-            RapierBackend::new(&chain, &scenario.q_start(), &RapierConfig::default()).unwrap();
-        let mut worst: f64 = 0.0;
+        let sim = RapierBackend::new(
+            &chain,
+            &scenario.q_start(),
+            0.001,
+            &SimulationConfig::default(),
+        )
+        .unwrap();
+        let teleop = Teleop::new(chain.clone(), TeleopConfig::default()).unwrap();
+        let mut cycle = Cycle::new(teleop, Box::new(sim));
+        let mut tracking = Tracking::default();
         let result = run_trial(
-            &mut teleop,
+            &mut cycle,
             &scenario,
             strategy,
             &script,
             0.001,
-            |_, out| {
-                sim.command(&out.q_cmd).unwrap();
-                let s = sim.advance().unwrap();
-                for i in 0..7 {
-                    worst = worst.max((s.q[i] - out.q_cmd[i]).abs());
-                }
-                s
-            },
+            &mut tracking,
         );
         assert_eq!(
             result.completed, completes,
             "{strategy:?}: reached {:.2}",
             result.max_fraction
         );
+        assert!(!tracking.contact, "unexpected contact");
         assert!(
-            !sim.state().collision,
-            "unexpected contact {:?}",
-            sim.contact()
-        );
-        assert!(
-            worst < 0.05,
-            "{strategy:?}: simulated arm lagged the command by {worst} rad"
+            tracking.worst < 0.05,
+            "{strategy:?}: simulated arm lagged the command by {} rad",
+            tracking.worst
         );
     }
 }

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use selfmotion_kinematics::Chain;
 use selfmotion_server::StatusCode;
-use selfmotion_server::protocol::{HandMsg, OperatorInputMsg, RobotStateMsg};
+use selfmotion_server::wire::{HandMsg, OperatorInputMsg, RobotStateMsg};
 
 /// One server at a time: the timing assertions assume the loop has a core to itself.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -115,7 +115,7 @@ impl Client {
             .open()
             .unwrap()
             .subscriber_builder()
-            .buffer_size(selfmotion_server::serve::STATE_BUFFER)
+            .buffer_size(selfmotion_server::ipc::STATE_BUFFER)
             .create()
             .unwrap();
         Client {
@@ -363,7 +363,7 @@ fn recording_survives_a_killed_server_up_to_the_last_flushed_chunk() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("killed.mcap");
     let mut server = Server::start("kill", &["--record", path.to_str().unwrap()]);
-    std::thread::sleep(selfmotion_server::recorder::FLUSH_INTERVAL * 4);
+    std::thread::sleep(selfmotion_server::record::FLUSH_INTERVAL * 4);
     server.child.kill().unwrap(); // SIGKILL: no chance to finalise
     server.child.wait().unwrap();
     let bytes = std::fs::read(&path).unwrap();

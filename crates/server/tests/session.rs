@@ -3,10 +3,10 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use selfmotion_server::log::read_log;
-use selfmotion_server::server_config::{BackendKind, ServerConfig};
-use selfmotion_server::session::{SessionBuilder, SessionError};
-use selfmotion_server::{BarColor, HandInput, JointState, Mode, StatusCode};
+use selfmotion_server::apps::session::{SessionBuilder, SessionError};
+use selfmotion_server::config::{BackendKind, ServerConfig};
+use selfmotion_server::record::reader::read_log;
+use selfmotion_server::{BarColor, Hand, JointStatus, Mode, StatusCode};
 
 fn config(backend: BackendKind) -> ServerConfig {
     ServerConfig {
@@ -17,8 +17,8 @@ fn config(backend: BackendKind) -> ServerConfig {
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
-fn hand(z: f64) -> HandInput {
-    HandInput::at([0.3, -0.2, z], [0.0, 0.0, 0.0, 1.0], 1.0)
+fn hand(z: f64) -> Hand {
+    Hand::at([0.3, -0.2, z], [0.0, 0.0, 0.0, 1.0], 1.0)
 }
 
 #[test]
@@ -48,7 +48,7 @@ fn disabled_null_space_keeps_the_left_hand_from_moving_the_arm() {
     cfg.teleop.null_space.enabled = false;
     let mut s = SessionBuilder::new(cfg).q0(Q0.to_vec()).build().unwrap();
     let left = |angle: f64| {
-        HandInput::at(
+        Hand::at(
             [0.0, 0.3, 1.0],
             [(angle / 2.0).sin(), 0.0, 0.0, (angle / 2.0).cos()],
             1.0,
@@ -147,12 +147,12 @@ fn wire_codes_round_trip() {
         assert_eq!(Mode::from_code(m as u32), Some(m));
     }
     for j in [
-        JointState::Ok,
-        JointState::Near,
-        JointState::AtLower,
-        JointState::AtUpper,
+        JointStatus::Ok,
+        JointStatus::Near,
+        JointStatus::AtLower,
+        JointStatus::AtUpper,
     ] {
-        assert_eq!(JointState::from_code(j as u8), Some(j));
+        assert_eq!(JointStatus::from_code(j as u8), Some(j));
     }
     for c in [BarColor::Green, BarColor::Red, BarColor::Magenta] {
         assert_eq!(BarColor::from_code(c as u8), Some(c));

@@ -8,7 +8,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use selfmotion_kinematics::Chain;
 use selfmotion_server::{
-    BarColor, Hand, HandInput, LimitPolicy, MeasuredState, Mode, StatusCode, Teleop, TeleopConfig,
+    BarColor, Hand, LimitPolicy, MeasuredState, Mode, Side, StatusCode, Teleop, TeleopConfig,
 };
 
 fn assert_within_limits(teleop: &Teleop, previous: &[f64], out: &selfmotion_server::TeleopOutput) {
@@ -45,7 +45,7 @@ proptest! {
                 seq += 1;
                 let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), twist);
                 let right = right_hand([0.3 + dx, dy, 0.8 + dz], rt);
-                let left = HandInput::at([0.0, 0.3, 1.0], [q.i, q.j, q.k, q.w], lt);
+                let left = Hand::at([0.0, 0.3, 1.0], [q.i, q.j, q.k, q.w], lt);
                 let out = teleop.step(Some(&input(seq, right, left, (g < 4).then_some(g))), &measured, DT);
                 assert_within_limits(&teleop, &previous, &out);
                 previous = out.q_cmd.as_slice()[..7].to_vec();
@@ -60,19 +60,19 @@ proptest! {
         let mut teleop = teleop();
         let measured = MeasuredState::at_rest(&Q0);
         let q = UnitQuaternion::from_euler_angles(0.3, -0.2, yaw);
-        let hand = HandInput::at([x, y, z], [q.i, q.j, q.k, q.w], 0.0);
-        let out = teleop.step(Some(&input(1, hand, HandInput::ABSENT, None)), &measured, DT);
+        let hand = Hand::at([x, y, z], [q.i, q.j, q.k, q.w], 0.0);
+        let out = teleop.step(Some(&input(1, hand, Hand::ABSENT, None)), &measured, DT);
         prop_assert_eq!(out.mode, Mode::Hold);
-        let pressed = HandInput { trigger: 1.0, ..hand };
-        let out = teleop.step(Some(&input(2, pressed, HandInput::ABSENT, None)), &measured, DT);
+        let pressed = Hand { trigger: 1.0, ..hand };
+        let out = teleop.step(Some(&input(2, pressed, Hand::ABSENT, None)), &measured, DT);
         prop_assert_eq!(out.mode, Mode::EndEffector);
         for i in 0..7 {
             prop_assert!((out.q_cmd[i] - Q0[i]).abs() < 1e-9, "engaging moved joint {}", i);
         }
         // Left clutch with a group: null space engages without a jump either.
         let mut teleop = common::teleop();
-        let left = HandInput::at([x, y, z], [q.i, q.j, q.k, q.w], 1.0);
-        let out = teleop.step(Some(&input(1, HandInput::ABSENT, left, Some(0))), &measured, DT);
+        let left = Hand::at([x, y, z], [q.i, q.j, q.k, q.w], 1.0);
+        let out = teleop.step(Some(&input(1, Hand::ABSENT, left, Some(0))), &measured, DT);
         prop_assert_eq!(out.mode, Mode::NullSpace);
         for i in 0..7 {
             prop_assert!((out.q_cmd[i] - Q0[i]).abs() < 1e-9);
@@ -86,10 +86,10 @@ proptest! {
         let mut measured = MeasuredState::at_rest(&Q0);
         let start = Chain::iiwa7().flange_pose(&Q0).unwrap();
         let hand0 = [0.2, 0.1, 1.0];
-        let mut out = teleop.step(Some(&input(1, right_hand(hand0, 1.0), HandInput::ABSENT, None)), &measured, DT);
+        let mut out = teleop.step(Some(&input(1, right_hand(hand0, 1.0), Hand::ABSENT, None)), &measured, DT);
         let moved = [hand0[0] + dx, hand0[1] + dy, hand0[2] + dz];
         for seq in 2..1500 {
-            out = teleop.step(Some(&input(seq, right_hand(moved, 1.0), HandInput::ABSENT, None)), &measured, DT);
+            out = teleop.step(Some(&input(seq, right_hand(moved, 1.0), Hand::ABSENT, None)), &measured, DT);
             measured = follow(&out);
         }
         let goal = start.translation.vector + Vector3::new(dx, dy, dz);
@@ -109,14 +109,14 @@ fn null_space_holds_flange_within_1mm_while_group_1_turns_2_rad() {
     let mut turned = 0.0;
     let mut worst: f64 = 0.0;
     let mut seq = 0;
-    let level = HandInput::at([0.0, 0.3, 1.0], LEVEL, 1.0);
+    let level = Hand::at([0.0, 0.3, 1.0], LEVEL, 1.0);
     seq += 1;
     measured = follow(&teleop.step(
-        Some(&input(seq, HandInput::ABSENT, level, Some(0))),
+        Some(&input(seq, Hand::ABSENT, level, Some(0))),
         &measured,
         DT,
     ));
-    let turning = HandInput {
+    let turning = Hand {
         orientation: [twist.i, twist.j, twist.k, twist.w],
         ..level
     };
@@ -124,7 +124,7 @@ fn null_space_holds_flange_within_1mm_while_group_1_turns_2_rad() {
     while turned < 2.0 && seq < 20_000 {
         seq += 1;
         let out = teleop.step(
-            Some(&input(seq, HandInput::ABSENT, turning, Some(0))),
+            Some(&input(seq, Hand::ABSENT, turning, Some(0))),
             &measured,
             DT,
         );
@@ -148,20 +148,16 @@ fn null_space_holds_flange_within_1mm_while_group_1_turns_2_rad() {
 fn positive_twist_moves_along_plus_group_vector() {
     let mut teleop = teleop();
     let measured = MeasuredState::at_rest(&Q0);
-    let level = HandInput::at([0.0, 0.3, 1.0], LEVEL, 1.0);
-    teleop.step(
-        Some(&input(1, HandInput::ABSENT, level, Some(0))),
-        &measured,
-        DT,
-    );
+    let level = Hand::at([0.0, 0.3, 1.0], LEVEL, 1.0);
+    teleop.step(Some(&input(1, Hand::ABSENT, level, Some(0))), &measured, DT);
     let v = *teleop.kinematics().group_vectors().get(0).unwrap();
     let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5);
-    let turning = HandInput {
+    let turning = Hand {
         orientation: [twist.i, twist.j, twist.k, twist.w],
         ..level
     };
     let out = teleop.step(
-        Some(&input(2, HandInput::ABSENT, turning, Some(0))),
+        Some(&input(2, Hand::ABSENT, turning, Some(0))),
         &measured,
         DT,
     );
@@ -177,8 +173,8 @@ fn positive_twist_moves_along_plus_group_vector() {
     let out = teleop.step(
         Some(&input(
             3,
-            HandInput::ABSENT,
-            HandInput {
+            Hand::ABSENT,
+            Hand {
                 orientation: [small.i, small.j, small.k, small.w],
                 ..level
             },
@@ -194,7 +190,7 @@ fn positive_twist_moves_along_plus_group_vector() {
 fn both_clutches_keep_the_mode_engaged_first() {
     let mut teleop = teleop();
     let m = MeasuredState::at_rest(&Q0);
-    let l = |t| HandInput::at([0.0, 0.3, 1.0], LEVEL, t);
+    let l = |t| Hand::at([0.0, 0.3, 1.0], LEVEL, t);
     assert_eq!(
         teleop
             .step(
@@ -264,12 +260,7 @@ fn clutch_has_hysteresis() {
     let m = MeasuredState::at_rest(&Q0);
     let step = |t: &mut Teleop, seq, trig| {
         t.step(
-            Some(&input(
-                seq,
-                right_hand([0.0; 3], trig),
-                HandInput::ABSENT,
-                None,
-            )),
+            Some(&input(seq, right_hand([0.0; 3], trig), Hand::ABSENT, None)),
             &m,
             DT,
         )
@@ -288,8 +279,8 @@ fn left_clutch_without_group_holds_and_says_so() {
     let out = teleop.step(
         Some(&input(
             1,
-            HandInput::ABSENT,
-            HandInput::at([0.0; 3], LEVEL, 1.0),
+            Hand::ABSENT,
+            Hand::at([0.0; 3], LEVEL, 1.0),
             None,
         )),
         &m,
@@ -311,7 +302,7 @@ fn same_inputs_give_bit_identical_outputs() {
                 [0.2 + 0.1 * s, -0.05 * s, 1.0 + 0.2 * s],
                 if seq < 500 { 1.0 } else { 0.0 },
             );
-            let left = HandInput::at(
+            let left = Hand::at(
                 [0.0, 0.3, 1.0],
                 [0.2, 0.0, 0.0, 0.9797958971132712],
                 if seq >= 500 { 1.0 } else { 0.0 },
@@ -344,18 +335,13 @@ fn halt_stops_exactly_at_the_limit_and_reports_it_red_with_one_pulse() {
         let s = seq as f64 * 1e-3;
         let target = [0.0 - 0.1 * s, 0.0, 1.0 - 0.1 * s];
         let out = teleop.step(
-            Some(&input(
-                seq,
-                right_hand(target, 1.0),
-                HandInput::ABSENT,
-                None,
-            )),
+            Some(&input(seq, right_hand(target, 1.0), Hand::ABSENT, None)),
             &m,
             DT,
         );
         if let Some(pulse) = out.feedback.haptic {
             pulses += 1;
-            assert_eq!(pulse.hand, Hand::Right);
+            assert_eq!(pulse.hand, Side::Right);
         }
         if out.status.code == StatusCode::HaltJointLimit {
             halted = Some(out);
@@ -392,7 +378,7 @@ fn damped_policy_keeps_moving_where_halt_stops() {
                 Some(&input(
                     seq,
                     right_hand([-0.1 * s, 0.05 * s, 1.0 - 0.1 * s], 1.0),
-                    HandInput::ABSENT,
+                    Hand::ABSENT,
                     None,
                 )),
                 &m,

@@ -1,17 +1,16 @@
-//! The console's WebSocket frames (JSON text, documented in `docs/console.md`): parsing and
+//! The console's WebSocket messages (JSON text, documented in `docs/console.md`): parsing and
 //! validating what a page sends, building what the gateway sends back.
 
 use serde_json::{Value, json};
 use thiserror::Error;
 
-use crate::input::HandInput;
-use crate::protocol::{FeedbackMsg, RobotStateMsg};
-use crate::snapshot::FeedbackView;
-use crate::status::StatusCode;
-use crate::switcher::Mode;
+use crate::core::input::Hand;
+use crate::core::status::StatusCode;
+use crate::core::switcher::Mode;
+use crate::wire::{FeedbackMsg, RobotStateMsg};
 
-/// Largest text frame a page may send, bytes (a full input is ≈ 300 B).
-pub const MAX_FRAME_BYTES: usize = 4096;
+/// Largest text message a page may send, bytes (a full input is ≈ 300 B).
+pub const MAX_MESSAGE_BYTES: usize = 4096;
 
 /// What a page asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,16 +37,16 @@ pub struct PageInput {
     /// The page's sequence number (strictly increasing per connection).
     pub seq: u64,
     /// Right hand (`None`: untracked).
-    pub right: Option<HandInput>,
+    pub right: Option<Hand>,
     /// Left hand.
-    pub left: Option<HandInput>,
+    pub left: Option<Hand>,
     /// Selected group, 0-based.
     pub group: Option<usize>,
 }
 
-/// A frame from a page.
+/// A message from a page.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum PageFrame {
+pub enum PageMessage {
     /// `{"type":"hello","role":"control"|"watch"}`.
     Hello(Role),
     /// `{"type":"input", …}`.
@@ -58,17 +57,17 @@ pub enum PageFrame {
     Ping(f64),
 }
 
-/// Why a page's frame was refused (sent back as `{"type":"error","code":…,"message":…}`).
+/// Why a page's message was refused (sent back as `{"type":"error","code":…,"message":…}`).
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
-pub enum FrameError {
-    /// Longer than [`MAX_FRAME_BYTES`].
-    #[error("frame of {0} bytes is longer than {MAX_FRAME_BYTES}")]
+pub enum MessageError {
+    /// Longer than [`MAX_MESSAGE_BYTES`].
+    #[error("message of {0} bytes is longer than {MAX_MESSAGE_BYTES}")]
     Oversized(usize),
-    /// A binary frame (the protocol is JSON text).
-    #[error("binary frames are not part of the protocol")]
+    /// A binary message (the protocol is JSON text).
+    #[error("binary messages are not part of the protocol")]
     Binary,
-    /// Not JSON, or not a known frame, or a field is missing or out of range.
+    /// Not JSON, or not a known message, or a field is missing or out of range.
     #[error("{0}")]
     Malformed(String),
     /// An input whose sequence number is not above the last one.
@@ -90,31 +89,31 @@ pub enum FrameError {
     NoServer,
 }
 
-impl FrameError {
-    /// The `code` of the error frame.
+impl MessageError {
+    /// The `code` of the error message.
     pub fn code(&self) -> &'static str {
         match self {
-            FrameError::Oversized(_) => "oversized",
-            FrameError::Binary => "binary",
-            FrameError::Malformed(_) => "malformed",
-            FrameError::OutOfOrder { .. } => "out_of_order",
-            FrameError::NotController => "not_controller",
-            FrameError::ControlTaken => "control_taken",
-            FrameError::NoServer => "no_server",
+            MessageError::Oversized(_) => "oversized",
+            MessageError::Binary => "binary",
+            MessageError::Malformed(_) => "malformed",
+            MessageError::OutOfOrder { .. } => "out_of_order",
+            MessageError::NotController => "not_controller",
+            MessageError::ControlTaken => "control_taken",
+            MessageError::NoServer => "no_server",
         }
     }
 
-    /// The error frame.
-    pub fn frame(&self) -> String {
+    /// The error message.
+    pub fn to_json(&self) -> String {
         json!({ "type": "error", "code": self.code(), "message": self.to_string() }).to_string()
     }
 }
 
-fn malformed(reason: impl Into<String>) -> FrameError {
-    FrameError::Malformed(reason.into())
+fn malformed(reason: impl Into<String>) -> MessageError {
+    MessageError::Malformed(reason.into())
 }
 
-fn numbers<const N: usize>(v: &Value, name: &str) -> Result<[f64; N], FrameError> {
+fn numbers<const N: usize>(v: &Value, name: &str) -> Result<[f64; N], MessageError> {
     let items = v
         .as_array()
         .ok_or_else(|| malformed(format!("`{name}` must be an array of {N} numbers")))?;
@@ -134,7 +133,7 @@ fn numbers<const N: usize>(v: &Value, name: &str) -> Result<[f64; N], FrameError
     Ok(out)
 }
 
-fn unit(v: Option<&Value>, name: &str) -> Result<f64, FrameError> {
+fn unit(v: Option<&Value>, name: &str) -> Result<f64, MessageError> {
     match v {
         None | Some(Value::Null) => Ok(0.0),
         Some(x) => x
@@ -144,7 +143,7 @@ fn unit(v: Option<&Value>, name: &str) -> Result<f64, FrameError> {
     }
 }
 
-fn hand(v: Option<&Value>, name: &str) -> Result<Option<HandInput>, FrameError> {
+fn hand(v: Option<&Value>, name: &str) -> Result<Option<Hand>, MessageError> {
     let v = match v {
         None | Some(Value::Null) => return Ok(None),
         Some(v) => v,
@@ -162,7 +161,7 @@ fn hand(v: Option<&Value>, name: &str) -> Result<Option<HandInput>, FrameError> 
             .ok_or_else(|| malformed(format!("`{name}.orientation` is missing")))?,
         &format!("{name}.orientation"),
     )?;
-    let mut h = HandInput::at(
+    let mut h = Hand::at(
         position,
         orientation,
         unit(obj.get("trigger"), &format!("{name}.trigger"))?,
@@ -182,26 +181,26 @@ fn hand(v: Option<&Value>, name: &str) -> Result<Option<HandInput>, FrameError> 
     Ok(Some(h))
 }
 
-/// Parses and validates one text frame for a robot with `groups` joint groups.
-pub fn parse(text: &str, groups: usize) -> Result<PageFrame, FrameError> {
-    if text.len() > MAX_FRAME_BYTES {
-        return Err(FrameError::Oversized(text.len()));
+/// Parses and validates one text message for a robot with `groups` joint groups.
+pub fn parse(text: &str, groups: usize) -> Result<PageMessage, MessageError> {
+    if text.len() > MAX_MESSAGE_BYTES {
+        return Err(MessageError::Oversized(text.len()));
     }
     let v: Value = serde_json::from_str(text).map_err(|e| malformed(format!("not JSON: {e}")))?;
     let kind = v
         .get("type")
         .and_then(Value::as_str)
-        .ok_or_else(|| malformed("a frame needs a string `type`"))?;
+        .ok_or_else(|| malformed("a message needs a string `type`"))?;
     match kind {
         "hello" => match v.get("role").and_then(Value::as_str) {
-            Some("control") | None => Ok(PageFrame::Hello(Role::Control)),
-            Some("watch") => Ok(PageFrame::Hello(Role::Watch)),
+            Some("control") | None => Ok(PageMessage::Hello(Role::Control)),
+            Some("watch") => Ok(PageMessage::Hello(Role::Watch)),
             Some(other) => Err(malformed(format!(
                 "unknown role {other:?} (control or watch)"
             ))),
         },
-        "release" => Ok(PageFrame::Release),
-        "ping" => Ok(PageFrame::Ping(
+        "release" => Ok(PageMessage::Release),
+        "ping" => Ok(PageMessage::Ping(
             v.get("t")
                 .and_then(Value::as_f64)
                 .filter(|t| t.is_finite())
@@ -228,20 +227,20 @@ pub fn parse(text: &str, groups: usize) -> Result<PageFrame, FrameError> {
                     Some(g as usize)
                 }
             };
-            Ok(PageFrame::Input(PageInput {
+            Ok(PageMessage::Input(PageInput {
                 seq,
                 right: hand(v.get("right"), "right")?,
                 left: hand(v.get("left"), "left")?,
                 group,
             }))
         }
-        other => Err(malformed(format!("unknown frame type {other:?}"))),
+        other => Err(malformed(format!("unknown message type {other:?}"))),
     }
 }
 
-/// The `state` frame of a cycle: robot state, the newest feedback, and for the controlling page
+/// The `state` message of a cycle: robot state, the newest feedback, and for the controlling page
 /// `ack` — its newest input the state reflects (for the round-trip measurement).
-pub fn state_frame(
+pub fn state_message(
     state: &RobotStateMsg,
     feedback: Option<&FeedbackMsg>,
     haptic: Option<&FeedbackMsg>,
@@ -252,19 +251,17 @@ pub fn state_frame(
     let mode = Mode::from_code(state.mode).map_or("unknown", Mode::as_str);
     let status = StatusCode::from_code(state.status).map_or("unknown", StatusCode::as_str);
     let fb = feedback.map(|f| {
-        let v = FeedbackView::from_message(f);
         let pulse = haptic
-            .map(FeedbackView::from_message)
-            .and_then(|h| h.haptic)
-            .or(v.haptic);
+            .and_then(FeedbackMsg::haptic_pulse)
+            .or(f.haptic_pulse());
         json!({
-            "normalized": v.normalized,
-            "joint_status": v.joint_status.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
-            "colors": v.colors.iter().map(|c| c.as_str()).collect::<Vec<_>>(),
-            "hints": v.hints,
-            "singular": v.singular,
-            "haptic": pulse.map(|(hand, amplitude, duration)| json!({
-                "hand": hand, "amplitude": amplitude, "duration": duration
+            "normalized": f.normalized(),
+            "joint_status": f.joint_statuses().map(|s| s.as_str()).collect::<Vec<_>>(),
+            "colors": f.colors().map(|c| c.as_str()).collect::<Vec<_>>(),
+            "hints": f.group_hints(),
+            "singular": f.is_singular(),
+            "haptic": pulse.map(|p| json!({
+                "hand": p.hand.as_str(), "amplitude": p.amplitude, "duration": p.duration
             })),
         })
     });

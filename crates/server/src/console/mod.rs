@@ -10,33 +10,36 @@
 //!   input timeout would hold it anyway).
 //! - Browser hiccups shorter than [`KEEPALIVE_FOR`] are bridged by repeating the controller's
 //!   newest input; a page silent for longer lets the server's input timeout hold the arm.
-//! - Malformed, oversized, binary or out-of-order frames are answered with an error frame and
+//! - Malformed, oversized, binary or out-of-order messages are answered with an error message and
 //!   never reach the server.
 
 mod http;
+mod hub;
 pub mod messages;
+mod page;
+mod relay;
 
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::sync::atomic::AtomicU64;
+use std::sync::mpsc::channel;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use selfmotion_kinematics::Chain;
 use serde_json::json;
 use thiserror::Error;
-use tungstenite::handshake::server::{ErrorResponse, Request, Response};
-use tungstenite::protocol::WebSocketConfig;
-use tungstenite::{Message, WebSocket};
 
-use crate::client::Client;
-use crate::config::ConfigError;
-use crate::input::HandInput;
-use crate::scenario::Scenario;
-use crate::server_config::ServerConfig;
-pub use messages::{FrameError, MAX_FRAME_BYTES, PageFrame, PageInput, Role};
+use crate::config::ServerConfig;
+use crate::core::config::ConfigError;
+use crate::core::status::StatusCode;
+use crate::study::scenario::Scenario;
+use hub::Hub;
+pub use messages::{MAX_MESSAGE_BYTES, MessageError, PageInput, PageMessage, Role};
+use page::connection;
+use relay::relay;
+pub use relay::{KEEPALIVE_FOR, KEEPALIVE_PERIOD};
 
 /// Where the page is looked for when no directory is given: `$SELFMOTION_WEB`, then `web/dist`
 /// next to the workspace the binary was built in, then `./web/dist`.
@@ -92,7 +95,7 @@ pub struct ConsoleOptions {
     /// Access token; required off localhost (generated if `None` there). On localhost a given
     /// token is required too.
     pub token: Option<String>,
-    /// State frames per second to watchers (the controller also gets one per acknowledged input).
+    /// State messages per second to watchers (the controller also gets one per acknowledged input).
     pub rate_hz: f64,
 }
 
@@ -255,362 +258,11 @@ fn welcome_info(config: &ServerConfig, chain: &Chain) -> serde_json::Value {
         },
         "scenario": scenario,
         "period": config.period(),
-        "max_frame_bytes": MAX_FRAME_BYTES,
+        "max_frame_bytes": MAX_MESSAGE_BYTES,
+        "statuses": StatusCode::ALL
+            .iter()
+            .map(|c| (c.as_str().to_owned(), json!(c.describe())))
+            .collect::<serde_json::Map<_, _>>(),
         "version": env!("CARGO_PKG_VERSION"),
     })
-}
-
-/// How long the relay keeps repeating a silent controller's newest input.
-pub const KEEPALIVE_FOR: Duration = Duration::from_millis(250);
-
-/// How often it repeats it (the server's input timeout is 100 ms by default).
-pub const KEEPALIVE_PERIOD: Duration = Duration::from_millis(20);
-
-/// What the relay gets from connections.
-enum RelayInput {
-    /// An input of the controlling connection `id`.
-    Input(u64, PageInput),
-    /// The controller left or released: hold.
-    Released,
-}
-
-/// Shared between connection threads and the relay (never touched by the control loop).
-struct Hub {
-    controller: Mutex<Option<u64>>,
-    watchers: Mutex<Vec<(u64, Sender<Outbound>)>>,
-    input: Mutex<Sender<RelayInput>>,
-    next_id: AtomicU64,
-    server_up: std::sync::atomic::AtomicBool,
-}
-
-/// A frame for one connection: the state frame for watchers, and the one with `ack` for the
-/// controller.
-#[derive(Clone)]
-struct Outbound {
-    plain: Arc<String>,
-    acked: Option<Arc<String>>,
-}
-
-fn relay(
-    hub: Arc<Hub>,
-    services: crate::server_config::ServiceNames,
-    chain: Chain,
-    inputs: Receiver<RelayInput>,
-    period: Duration,
-) {
-    let mut client: Option<Client> = None;
-    let mut last_try = Instant::now() - Duration::from_secs(10);
-    // (server seq, page seq, controller id) of inputs not yet reflected in a state.
-    let mut pending: std::collections::VecDeque<(u64, u64, u64)> = Default::default();
-    let mut last_sent = Instant::now();
-    let mut last_cycle = 0u64;
-    let mut ack: Option<(u64, u64)> = None; // (controller id, page seq)
-    // The controller's newest input, when it came, and when it was last sent to the server.
-    let mut newest: Option<(u64, PageInput, Instant)> = None;
-    let mut last_relayed = Instant::now();
-    loop {
-        if client.is_none() && last_try.elapsed() > Duration::from_millis(500) {
-            last_try = Instant::now();
-            client = Client::connect(&services, Duration::from_millis(200), chain.clone()).ok();
-            hub.server_up.store(client.is_some(), Ordering::Relaxed);
-        }
-        let mut fresh_ack = false;
-        match inputs.recv_timeout(Duration::from_millis(1)) {
-            Ok(msg) => {
-                let mut batch = vec![msg];
-                batch.extend(inputs.try_iter());
-                for msg in batch {
-                    let Some(c) = client.as_mut() else { continue };
-                    match msg {
-                        RelayInput::Input(id, input) => {
-                            newest = Some((id, input, Instant::now()));
-                            last_relayed = Instant::now();
-                            if let Ok(seq) = c.send(input.right, input.left, input.group) {
-                                pending.push_back((seq, input.seq, id));
-                                if pending.len() > 4096 {
-                                    pending.pop_front();
-                                }
-                            }
-                        }
-                        RelayInput::Released => {
-                            newest = None;
-                            let _ = c.send(Some(HandInput::ABSENT), Some(HandInput::ABSENT), None);
-                            pending.clear();
-                            ack = None;
-                        }
-                    }
-                }
-            }
-            Err(RecvTimeoutError::Timeout) => {}
-            Err(RecvTimeoutError::Disconnected) => return,
-        }
-        let Some(c) = client.as_mut() else { continue };
-        // Bridge browser hiccups (a garbage-collection pause, a slow frame): repeat the newest
-        // input every KEEPALIVE_PERIOD for up to KEEPALIVE_FOR after it came; a page that stays
-        // silent longer lets the server's input timeout hold the arm.
-        if let Some((_, input, at)) = newest {
-            if at.elapsed() > KEEPALIVE_FOR {
-                newest = None;
-            } else if last_relayed.elapsed() >= KEEPALIVE_PERIOD {
-                last_relayed = Instant::now();
-                let _ = c.send(input.right, input.left, input.group);
-            }
-        }
-        if c.poll().is_err() {
-            client = None;
-            hub.server_up.store(false, Ordering::Relaxed);
-            continue;
-        }
-        let Some(state) = c.latest_state().copied() else {
-            continue;
-        };
-        while let Some(&(server_seq, page_seq, id)) = pending.front() {
-            if server_seq > state.input_seq {
-                break;
-            }
-            ack = Some((id, page_seq));
-            fresh_ack = true;
-            pending.pop_front();
-        }
-        let new_cycle = state.cycle != last_cycle;
-        if !(new_cycle && (fresh_ack || last_sent.elapsed() >= period)) {
-            // A server that stopped answering: reconnect after a while.
-            if !new_cycle && last_sent.elapsed() > Duration::from_secs(2) {
-                client = None;
-                hub.server_up.store(false, Ordering::Relaxed);
-                last_sent = Instant::now();
-            }
-            continue;
-        }
-        last_cycle = state.cycle;
-        last_sent = Instant::now();
-        let haptic = c.take_haptic();
-        let feedback = c.latest_feedback().copied();
-        let controller = *hub.controller.lock().expect("hub lock");
-        let plain = Arc::new(messages::state_frame(
-            &state,
-            feedback.as_ref(),
-            haptic.as_ref(),
-            None,
-            controller.is_some(),
-        ));
-        let acked = ack
-            .filter(|(id, _)| Some(*id) == controller)
-            .map(|(_, page_seq)| {
-                Arc::new(messages::state_frame(
-                    &state,
-                    feedback.as_ref(),
-                    haptic.as_ref(),
-                    Some(page_seq),
-                    true,
-                ))
-            });
-        let out = Outbound { plain, acked };
-        hub.watchers
-            .lock()
-            .expect("hub lock")
-            .retain(|(_, tx)| tx.send(out.clone()).is_ok());
-    }
-}
-
-fn reject(status: u16, reason: &str) -> ErrorResponse {
-    let mut r = ErrorResponse::new(Some(reason.to_owned()));
-    *r.status_mut() = tungstenite::http::StatusCode::from_u16(status).expect("valid status");
-    r
-}
-
-fn connection(
-    stream: TcpStream,
-    hub: &Hub,
-    token: Option<&str>,
-    web: &std::path::Path,
-    urdf: &str,
-    welcome: &serde_json::Value,
-    groups: usize,
-) {
-    let Some(head) = http::peek_head(&stream, Duration::from_secs(5)) else {
-        return;
-    };
-    if !head.websocket {
-        http::serve_request(stream, &head, web, urdf);
-        return;
-    }
-    let authorised = token.is_none_or(|t| {
-        http::query_value(&head.query, "token").is_some_and(|given| constant_time_eq(given, t))
-    });
-    let path_ok = head.path == "/ws";
-    let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-    let config = WebSocketConfig::default()
-        .max_message_size(Some(64 * 1024))
-        .max_frame_size(Some(64 * 1024));
-    let callback = |_: &Request, response: Response| -> Result<Response, ErrorResponse> {
-        if !path_ok {
-            Err(reject(404, "the WebSocket is at /ws"))
-        } else if !authorised {
-            Err(reject(401, "a valid ?token= is required"))
-        } else {
-            Ok(response)
-        }
-    };
-    let Ok(mut ws) = tungstenite::accept_hdr_with_config(stream, callback, Some(config)) else {
-        return;
-    };
-    let _ = ws
-        .get_ref()
-        .set_read_timeout(Some(Duration::from_millis(5)));
-    let _ = ws.get_ref().set_nodelay(true);
-    let id = hub.next_id.fetch_add(1, Ordering::Relaxed);
-    let (tx, rx) = channel::<Outbound>();
-    hub.watchers.lock().expect("hub lock").push((id, tx));
-    let mut session = PageSession {
-        id,
-        last_seq: 0,
-        groups,
-    };
-    let mut hello = welcome.clone();
-    hello["role"] = json!("watch");
-    if ws.send(Message::text(hello.to_string())).is_err() {
-        session.leave(hub);
-        return;
-    }
-    if !hub.server_up.load(Ordering::Relaxed) {
-        let _ = ws.send(Message::text(FrameError::NoServer.frame()));
-    }
-    session.run(&mut ws, hub, &rx);
-    session.leave(hub);
-}
-
-fn constant_time_eq(a: &str, b: &str) -> bool {
-    a.len() == b.len()
-        && a.bytes()
-            .zip(b.bytes())
-            .fold(0u8, |acc, (x, y)| acc | (x ^ y))
-            == 0
-}
-
-struct PageSession {
-    id: u64,
-    last_seq: u64,
-    groups: usize,
-}
-
-impl PageSession {
-    fn is_controller(&self, hub: &Hub) -> bool {
-        *hub.controller.lock().expect("hub lock") == Some(self.id)
-    }
-
-    fn run(&mut self, ws: &mut WebSocket<TcpStream>, hub: &Hub, rx: &Receiver<Outbound>) {
-        loop {
-            match ws.read() {
-                Ok(Message::Text(text)) => {
-                    if let Some(reply) = self.handle(text.as_str(), hub) {
-                        if ws.send(Message::text(reply)).is_err() {
-                            return;
-                        }
-                    }
-                }
-                Ok(Message::Binary(_)) => {
-                    if ws.send(Message::text(FrameError::Binary.frame())).is_err() {
-                        return;
-                    }
-                }
-                Ok(Message::Close(_)) => {
-                    let _ = ws.flush();
-                    return;
-                }
-                Ok(_) => {}
-                Err(tungstenite::Error::Io(e))
-                    if e.kind() == std::io::ErrorKind::WouldBlock
-                        || e.kind() == std::io::ErrorKind::TimedOut => {}
-                Err(tungstenite::Error::Capacity(_)) => {
-                    let _ = ws.send(Message::text(FrameError::Oversized(usize::MAX).frame()));
-                    return;
-                }
-                Err(_) => return,
-            }
-            let mut last = None;
-            for out in rx.try_iter() {
-                last = Some(out);
-            }
-            if let Some(out) = last {
-                let frame = match (&out.acked, self.is_controller(hub)) {
-                    (Some(a), true) => a.clone(),
-                    _ => out.plain.clone(),
-                };
-                if ws.send(Message::text(frame.as_str())).is_err() {
-                    return;
-                }
-            }
-        }
-    }
-
-    /// Handles one text frame; the reply frame, if any.
-    fn handle(&mut self, text: &str, hub: &Hub) -> Option<String> {
-        let frame = match messages::parse(text, self.groups) {
-            Ok(f) => f,
-            Err(e) => return Some(e.frame()),
-        };
-        match frame {
-            PageFrame::Hello(Role::Control) => {
-                let mut c = hub.controller.lock().expect("hub lock");
-                match *c {
-                    None => {
-                        *c = Some(self.id);
-                        self.last_seq = 0;
-                        Some(json!({ "type": "control", "role": "control" }).to_string())
-                    }
-                    Some(id) if id == self.id => {
-                        Some(json!({ "type": "control", "role": "control" }).to_string())
-                    }
-                    Some(_) => Some(FrameError::ControlTaken.frame()),
-                }
-            }
-            PageFrame::Hello(Role::Watch) | PageFrame::Release => {
-                self.release(hub);
-                Some(json!({ "type": "control", "role": "watch" }).to_string())
-            }
-            PageFrame::Ping(t) => Some(json!({ "type": "pong", "t": t }).to_string()),
-            PageFrame::Input(input) => {
-                if !self.is_controller(hub) {
-                    return Some(FrameError::NotController.frame());
-                }
-                if input.seq <= self.last_seq {
-                    return Some(
-                        FrameError::OutOfOrder {
-                            last: self.last_seq,
-                            got: input.seq,
-                        }
-                        .frame(),
-                    );
-                }
-                self.last_seq = input.seq;
-                let _ = hub
-                    .input
-                    .lock()
-                    .expect("hub lock")
-                    .send(RelayInput::Input(self.id, input));
-                None
-            }
-        }
-    }
-
-    fn release(&mut self, hub: &Hub) {
-        let mut c = hub.controller.lock().expect("hub lock");
-        if *c == Some(self.id) {
-            *c = None;
-            let _ = hub
-                .input
-                .lock()
-                .expect("hub lock")
-                .send(RelayInput::Released);
-        }
-    }
-
-    fn leave(&mut self, hub: &Hub) {
-        self.release(hub);
-        hub.watchers
-            .lock()
-            .expect("hub lock")
-            .retain(|(id, _)| *id != self.id);
-    }
 }

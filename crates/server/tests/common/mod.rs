@@ -2,8 +2,9 @@
 #![allow(dead_code)]
 
 use selfmotion_kinematics::Chain;
+use selfmotion_server::robot::KinematicBackend;
 use selfmotion_server::{
-    HandInput, MeasuredState, OperatorInput, Teleop, TeleopConfig, TeleopOutput,
+    Cycle, Hand, MeasuredState, OperatorInput, Teleop, TeleopConfig, TeleopOutput,
 };
 
 pub const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
@@ -14,7 +15,7 @@ pub fn teleop() -> Teleop {
     Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap()
 }
 
-pub fn input(seq: u64, right: HandInput, left: HandInput, group: Option<usize>) -> OperatorInput {
+pub fn input(seq: u64, right: Hand, left: Hand, group: Option<usize>) -> OperatorInput {
     OperatorInput {
         seq,
         timestamp: seq as f64 * DT,
@@ -24,8 +25,18 @@ pub fn input(seq: u64, right: HandInput, left: HandInput, group: Option<usize>) 
     }
 }
 
-pub fn right_hand(position: [f64; 3], trigger: f64) -> HandInput {
-    HandInput::at(position, LEVEL, trigger)
+pub fn right_hand(position: [f64; 3], trigger: f64) -> Hand {
+    Hand::at(position, LEVEL, trigger)
+}
+
+/// A cycle of the default core on ideal kinematic joints at `q0`.
+pub fn kinematic_cycle(q0: &[f64]) -> Cycle {
+    let chain = Chain::iiwa7();
+    let backend = KinematicBackend::new(&chain, q0, DT);
+    Cycle::new(
+        Teleop::new(chain, TeleopConfig::default()).unwrap(),
+        Box::new(backend),
+    )
 }
 
 /// An ideal plant: the measured state is the command.

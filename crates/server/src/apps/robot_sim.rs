@@ -1,0 +1,63 @@
+//! `selfmotion robot-sim`: a simulated robot in its own process, on the other side of the
+//! external-backend seam. It subscribes to the joint command service, steps a kinematic or rapier
+//! arm once per period, and publishes the joint state — what a real-robot driver would do.
+
+use std::time::{Duration, Instant};
+
+use super::build::simulated_backend;
+use super::serve::ServeError;
+use crate::config::ServerConfig;
+use crate::core::config::ConfigError;
+use crate::ipc::services::{RobotPorts, open_node};
+use crate::wire::{MAX_JOINTS, MeasuredStateMsg};
+
+/// Runs the simulated robot until SIGINT/SIGTERM or `max_duration`; returns the periods run.
+/// `config.backend` picks the simulation (`external` is refused: this *is* the external robot).
+pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Result<u64, ServeError> {
+    let chain = config.chain()?;
+    let q0 = config.q_start(&chain)?;
+    let mut robot = simulated_backend(config, &chain, &q0)?.ok_or_else(|| {
+        ServeError::Config(ConfigError::InvalidValue {
+            field: "backend",
+            reason: "robot-sim simulates the robot: use rapier or kinematic".into(),
+        })
+    })?;
+    let node = open_node()?;
+    let ports = RobotPorts::open(&node, &config.services)?;
+    let period = Duration::from_secs_f64(config.period());
+    let start = Instant::now();
+    let mut deadline = start;
+    let mut periods = 0;
+    loop {
+        deadline += period;
+        let wait = deadline.saturating_duration_since(Instant::now());
+        if node.wait(wait).is_err() || max_duration.is_some_and(|d| start.elapsed() >= d) {
+            return Ok(periods);
+        }
+        let mut newest = None;
+        while let Ok(Some(sample)) = ports.command.receive() {
+            newest = Some(*sample.payload());
+        }
+        if let Some(cmd) = newest {
+            let mut q = robot.state().q;
+            let n = (cmd.dof as usize).min(robot.dof());
+            q.as_mut_slice()[..n].copy_from_slice(&cmd.q[..n]);
+            // A bad command is ignored (the robot keeps its last target), as a driver would.
+            let _ = robot.command(&q);
+        }
+        let s = robot.advance()?;
+        let mut msg = MeasuredStateMsg {
+            t: s.t,
+            dof: robot.dof() as u32,
+            collision: u32::from(s.collision),
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+        };
+        msg.q.copy_from_slice(s.q.as_slice());
+        msg.qd.copy_from_slice(s.qd.as_slice());
+        if let Ok(sample) = ports.state.loan_uninit() {
+            let _ = sample.write_payload(msg).send();
+        }
+        periods += 1;
+    }
+}

@@ -1,0 +1,89 @@
+//! The reporter thread: turns one sample per cycle into the 1 Hz status line, so that no
+//! printing, formatting or sorting happens inside the cycle.
+
+use std::time::Duration;
+
+use crate::core::status::StatusCode;
+use crate::core::switcher::Mode;
+use crate::record::ring::{Producer, ring};
+
+/// Most distinct clients tracked (the list is preallocated, so the loop never grows it).
+pub(super) const MAX_CLIENTS: usize = 1024;
+
+/// One cycle's figures for the reporter thread.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CycleSample {
+    pub t: f64,
+    pub period_error: f64,
+    pub compute: f64,
+    pub mode: Mode,
+    pub status: StatusCode,
+    pub overruns: u64,
+    pub clients: u32,
+    pub dropped: u64,
+}
+
+/// Starts the thread that turns cycle samples into a status line every second.
+pub(super) fn start_reporter(
+    mut status_line: impl FnMut(&str) + Send + 'static,
+) -> (Producer<CycleSample>, std::thread::JoinHandle<()>) {
+    let (tx, mut rx) = ring::<CycleSample>(8192);
+    let handle = std::thread::spawn(move || {
+        let mut errors: Vec<f64> = Vec::with_capacity(8192);
+        let mut computes: Vec<f64> = Vec::with_capacity(8192);
+        let mut window_start: Option<f64> = None;
+        let mut last: Option<CycleSample> = None;
+        loop {
+            let mut got = false;
+            while let Some(s) = rx.pop() {
+                got = true;
+                let t0 = *window_start.get_or_insert(s.t);
+                errors.push(s.period_error);
+                computes.push(s.compute);
+                last = Some(s);
+                if s.t - t0 >= 1.0 {
+                    status_line(&status_text(&mut errors, &mut computes, s.t - t0, &s));
+                    errors.clear();
+                    computes.clear();
+                    window_start = None;
+                }
+            }
+            if !got {
+                if rx.producer_gone() {
+                    if let (Some(s), false) = (last, errors.is_empty()) {
+                        let span = s.t - window_start.unwrap_or(s.t);
+                        status_line(&status_text(&mut errors, &mut computes, span.max(1e-3), &s));
+                    }
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+    });
+    (tx, handle)
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn status_text(errors: &mut [f64], computes: &mut [f64], span: f64, s: &CycleSample) -> String {
+    errors.sort_by(|a, b| a.total_cmp(b));
+    computes.sort_by(|a, b| a.total_cmp(b));
+    format!(
+        "t={:.0}s mode={} status={} rate={:.0}Hz period_error_p50={:.0}us p99={:.0}us compute_p99={:.0}us overruns={} clients={} dropped={}",
+        s.t,
+        s.mode.as_str(),
+        s.status.as_str(),
+        errors.len() as f64 / span,
+        percentile(errors, 0.5) * 1e6,
+        percentile(errors, 0.99) * 1e6,
+        percentile(computes, 0.99) * 1e6,
+        s.overruns,
+        s.clients,
+        s.dropped
+    )
+}

@@ -1,0 +1,64 @@
+//! Options and helpers shared by several subcommands.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use selfmotion_server::config::{BackendKind, ServerConfig};
+
+/// Parses a backend name for clap (the library has no clap).
+pub fn backend(s: &str) -> Result<BackendKind, String> {
+    s.parse()
+        .map_err(|e: selfmotion_server::ConfigError| e.to_string())
+}
+
+/// Reads `--config FILE`, or the defaults.
+pub fn load_config(path: Option<&PathBuf>) -> Result<ServerConfig, String> {
+    match path {
+        Some(p) => ServerConfig::from_file(p).map_err(|e| e.to_string()),
+        None => Ok(ServerConfig::default()),
+    }
+}
+
+/// `--duration SECONDS`: positive and finite, or none.
+pub fn duration(duration: Option<f64>) -> Result<Option<Duration>, String> {
+    match duration {
+        Some(d) if d.is_finite() && d > 0.0 => Ok(Some(Duration::from_secs_f64(d))),
+        Some(d) => Err(format!(
+            "--duration {d} must be a positive number of seconds"
+        )),
+        None => Ok(None),
+    }
+}
+
+/// Options of the console gateway.
+#[derive(clap::Args, Clone)]
+pub struct ConsoleArgs {
+    /// Address to listen on; anything but localhost requires the access token printed in the URL.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    bind: std::net::SocketAddr,
+    /// Directory of the built page (default: web/dist of this checkout).
+    #[arg(long)]
+    web: Option<PathBuf>,
+    /// Access token to require (default: generated when binding off localhost, none on localhost).
+    #[arg(long)]
+    token: Option<String>,
+}
+
+impl ConsoleArgs {
+    /// Starts the gateway on its own threads and prints the URL to open.
+    pub fn start(
+        &self,
+        config: &ServerConfig,
+    ) -> Result<selfmotion_server::console::Console, String> {
+        let options = selfmotion_server::console::ConsoleOptions {
+            bind: self.bind,
+            web: self.web.clone(),
+            token: self.token.clone(),
+            ..Default::default()
+        };
+        let console = selfmotion_server::console::Console::spawn(config, &options)
+            .map_err(|e| e.to_string())?;
+        println!("console: open {}", console.url());
+        Ok(console)
+    }
+}

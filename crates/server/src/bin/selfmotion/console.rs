@@ -1,0 +1,37 @@
+//! `selfmotion console`: the operator console's gateway for a server on the same machine.
+
+use std::path::PathBuf;
+
+use crate::common::{ConsoleArgs, duration, load_config};
+
+/// Serve the operator console (the WebXR/desktop page and its WebSocket gateway) for a server
+/// running on the same machine.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Configuration file (TOML) naming the services and the robot.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Stop after this many seconds (default: run until a signal).
+    #[arg(long)]
+    duration: Option<f64>,
+    #[command(flatten)]
+    console_args: ConsoleArgs,
+}
+
+/// Runs the gateway until `--duration` or the process is stopped.
+pub fn run(args: Args) -> Result<(), String> {
+    let c = load_config(args.config.as_ref())?;
+    let max = duration(args.duration)?;
+    let _console = args.console_args.start(&c)?;
+    println!(
+        "console: relaying to the server on `{}` (start it with `selfmotion serve`)",
+        c.services.input
+    );
+    let start = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        if max.is_some_and(|m| start.elapsed() >= m) {
+            return Ok(());
+        }
+    }
+}

@@ -1,0 +1,54 @@
+//! `selfmotion`: the teleoperation server's command line. One file per subcommand; this file
+//! alone maps their outcomes to exit codes (0 success, 1 failure with the reason on stderr,
+//! 2 bad arguments, from clap).
+
+mod common;
+mod console;
+mod demo;
+mod info;
+mod probe;
+mod robot_sim;
+mod serve;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "selfmotion",
+    version,
+    about = "Real-time teleoperation of redundant arms with null-space self-motion control"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Demo(demo::Args),
+    Serve(serve::Args),
+    Console(console::Args),
+    Probe(probe::Args),
+    RobotSim(robot_sim::Args),
+    Info(info::Args),
+}
+
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Demo(args) => demo::run(args),
+        Command::Serve(args) => serve::run(args),
+        Command::Console(args) => console::run(args),
+        Command::Probe(args) => probe::run(args),
+        Command::RobotSim(args) => robot_sim::run(args),
+        Command::Info(args) => info::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("selfmotion: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

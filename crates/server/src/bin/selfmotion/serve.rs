@@ -1,0 +1,66 @@
+//! `selfmotion serve`: the control loop over iceoryx2.
+
+use std::path::PathBuf;
+
+use selfmotion_server::config::BackendKind;
+
+use crate::common::{ConsoleArgs, backend, duration, load_config};
+
+/// Run the control loop over iceoryx2 until SIGINT/SIGTERM.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Configuration file (TOML).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Record to this MCAP file.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Backend: rapier (default), kinematic or external.
+    #[arg(long, value_parser = backend)]
+    backend: Option<BackendKind>,
+    /// Stop after this many seconds (default: run until a signal).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Metadata for the recording, `KEY=VALUE` (repeatable): participant, condition, trial, …
+    #[arg(long = "meta", value_name = "KEY=VALUE")]
+    meta: Vec<String>,
+    /// Also run the operator console's gateway (page + WebSocket) on its own threads.
+    #[arg(long)]
+    console: bool,
+    #[command(flatten)]
+    console_args: ConsoleArgs,
+}
+
+/// Serves until a signal or `--duration`, then prints the stop summary.
+pub fn run(args: Args) -> Result<(), String> {
+    let mut c = load_config(args.config.as_ref())?;
+    if let Some(b) = args.backend {
+        c.backend = b;
+    }
+    for pair in &args.meta {
+        let (k, v) = pair
+            .split_once('=')
+            .filter(|(k, _)| !k.is_empty())
+            .ok_or_else(|| format!("--meta {pair:?} must be KEY=VALUE"))?;
+        c.recording.metadata.insert(k.to_owned(), v.to_owned());
+    }
+    let max = duration(args.duration)?;
+    // The gateway runs on its own threads; the loop never waits for it.
+    let _console = if args.console {
+        Some(args.console_args.start(&c)?)
+    } else {
+        None
+    };
+    let summary = selfmotion_server::apps::serve::serve(&c, args.record.as_deref(), max, |line| {
+        println!("{line}")
+    })
+    .map_err(|e| e.to_string())?;
+    println!(
+        "stopped after {} cycles: {} overruns, {} inputs from {} clients",
+        summary.cycles, summary.overruns, summary.inputs, summary.clients
+    );
+    if let Some(r) = summary.recording {
+        println!("{r}");
+    }
+    Ok(())
+}

@@ -1,0 +1,33 @@
+//! Control arbitration, shared by the page threads and the relay: who controls, who watches,
+//! and the channel inputs take to the relay. Never touched by the control loop.
+
+use std::sync::atomic::{AtomicBool, AtomicU64};
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
+
+use super::messages::PageInput;
+
+/// What the relay gets from connections.
+pub(super) enum RelayInput {
+    /// An input of the controlling connection `id`.
+    Input(u64, PageInput),
+    /// The controller left or released: hold.
+    Released,
+}
+
+/// Shared between connection threads and the relay (never touched by the control loop).
+pub(super) struct Hub {
+    pub controller: Mutex<Option<u64>>,
+    pub watchers: Mutex<Vec<(u64, Sender<Outbound>)>>,
+    pub input: Mutex<Sender<RelayInput>>,
+    pub next_id: AtomicU64,
+    pub server_up: AtomicBool,
+}
+
+/// A message for one connection: the state message for watchers, and the one with `ack` for the
+/// controller.
+#[derive(Clone)]
+pub(super) struct Outbound {
+    pub plain: Arc<String>,
+    pub acked: Option<Arc<String>>,
+}

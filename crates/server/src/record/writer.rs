@@ -1,0 +1,501 @@
+//! Recording to MCAP on a separate thread fed by a lock-free ring.
+//!
+//! The control loop calls [`Recorder::record`], which copies a fixed-size record into the ring
+//! and never blocks; the writer thread turns records into JSON messages on the channels
+//! `/input`, `/state`, `/feedback` and `/tf` (`foxglove.FrameTransforms`, one transform per
+//! joint from forward kinematics, so Foxglove's 3D panel shows the moving arm), with the URDF as
+//! an attachment and as metadata. The file is flushed chunk by chunk (at least every
+//! [`FLUSH_INTERVAL`]), so it stays readable up to the last chunk if the process dies;
+//! [`Recorder::finish`] writes the summary.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use nalgebra::{IsometryMatrix3, UnitQuaternion};
+use serde_json::json;
+use thiserror::Error;
+
+use selfmotion_kinematics::{Chain, LinkFrames};
+
+use super::ring::{Consumer, Producer, ring};
+use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
+
+/// How often the writer flushes a chunk to disk at the latest.
+pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
+
+/// Name of the MCAP metadata record with the caller's key/value pairs (study, participant, …).
+pub const SESSION_METADATA: &str = "selfmotion.session";
+
+/// One record the loop hands to the writer.
+// Fixed-size, unboxed on purpose: the real-time loop must not allocate to record.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+pub enum Record {
+    /// An operator input, with the server time it was received.
+    Input {
+        /// Server time, s.
+        t: f64,
+        /// The message.
+        msg: OperatorInputMsg,
+    },
+    /// A robot state (also drives `/tf`).
+    State(RobotStateMsg),
+    /// Operator feedback.
+    Feedback(FeedbackMsg),
+}
+
+/// Why recording could not start or finish.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum RecorderError {
+    /// The file could not be created.
+    #[error("cannot create {path}: {source}")]
+    Create {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Writing MCAP failed.
+    #[error("MCAP: {0}")]
+    Mcap(String),
+    /// The writer thread panicked.
+    #[error("the recorder thread died")]
+    ThreadDied,
+}
+
+/// Messages written per channel, and records dropped because the ring was full.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RecordingSummary {
+    /// The file.
+    pub path: PathBuf,
+    /// `/input` messages.
+    pub input: u64,
+    /// `/state` messages.
+    pub state: u64,
+    /// `/feedback` messages.
+    pub feedback: u64,
+    /// `/tf` messages.
+    pub tf: u64,
+    /// Records dropped (ring full).
+    pub dropped: u64,
+}
+
+impl std::fmt::Display for RecordingSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "recorded {}: /input {}, /state {}, /feedback {}, /tf {}; dropped {}",
+            self.path.display(),
+            self.input,
+            self.state,
+            self.feedback,
+            self.tf,
+            self.dropped
+        )
+    }
+}
+
+/// The loop's end of a recording.
+pub struct Recorder {
+    producer: Producer<Record>,
+    thread: JoinHandle<Result<RecordingSummary, RecorderError>>,
+}
+
+impl std::fmt::Debug for Recorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recorder")
+            .field("dropped", &self.producer.dropped())
+            .finish()
+    }
+}
+
+impl Recorder {
+    /// Creates `path` and starts the writer thread with a ring of `capacity` records.
+    /// `/tf` is written for every `tf_every`-th state.
+    pub fn start(
+        path: &Path,
+        chain: &Chain,
+        capacity: usize,
+        tf_every: u64,
+    ) -> Result<Self, RecorderError> {
+        Self::start_with_metadata(path, chain, capacity, tf_every, &BTreeMap::new())
+    }
+
+    /// As [`Recorder::start`], and writes `metadata` (participant, condition, trial, …) as the
+    /// MCAP metadata record [`SESSION_METADATA`] when it is not empty.
+    pub fn start_with_metadata(
+        path: &Path,
+        chain: &Chain,
+        capacity: usize,
+        tf_every: u64,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<Self, RecorderError> {
+        let file = File::create(path).map_err(|source| RecorderError::Create {
+            path: path.to_owned(),
+            source,
+        })?;
+        let mut writer = Writer::new(
+            BufWriter::new(file),
+            chain.clone(),
+            tf_every.max(1),
+            path.to_owned(),
+        )?;
+        if !metadata.is_empty() {
+            writer
+                .mcap
+                .write_metadata(&mcap::records::Metadata {
+                    name: SESSION_METADATA.into(),
+                    metadata: metadata.clone(),
+                })
+                .map_err(mcap_err)?;
+        }
+        let (producer, mut consumer) = ring::<Record>(capacity);
+        let thread = std::thread::Builder::new()
+            .name("selfmotion-recorder".into())
+            .spawn(move || {
+                writer.run(&mut consumer)?;
+                writer.finish(consumer.dropped())
+            })
+            .map_err(|e| RecorderError::Mcap(e.to_string()))?;
+        Ok(Recorder { producer, thread })
+    }
+
+    /// Queues a record; never blocks. A full ring drops it (counted in the summary).
+    pub fn record(&mut self, record: Record) {
+        let _ = self.producer.push(record);
+    }
+
+    /// Queues a record, waiting for room when the ring is full: for offline runs (the demo),
+    /// which go faster than real time and must not lose data. Never call it from the real-time loop.
+    pub fn record_waiting(&mut self, record: Record) {
+        let mut record = record;
+        while let Err(back) = self.producer.push_quietly(record) {
+            record = back;
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+
+    /// Records dropped so far.
+    pub fn dropped(&self) -> u64 {
+        self.producer.dropped()
+    }
+
+    /// Stops the writer after it has written everything queued, and finalises the file.
+    pub fn finish(self) -> Result<RecordingSummary, RecorderError> {
+        drop(self.producer);
+        self.thread.join().map_err(|_| RecorderError::ThreadDied)?
+    }
+}
+
+struct Writer {
+    mcap: mcap::Writer<BufWriter<File>>,
+    chain: Chain,
+    frames: LinkFrames,
+    channels: [u16; 4],
+    sequence: [u32; 4],
+    summary: RecordingSummary,
+    tf_every: u64,
+    states: u64,
+    last_flush: Instant,
+}
+
+const INPUT: usize = 0;
+const STATE: usize = 1;
+const FEEDBACK: usize = 2;
+const TF: usize = 3;
+
+fn mcap_err(e: mcap::McapError) -> RecorderError {
+    RecorderError::Mcap(e.to_string())
+}
+
+fn nanos(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+impl Writer {
+    fn new(
+        out: BufWriter<File>,
+        chain: Chain,
+        tf_every: u64,
+        path: PathBuf,
+    ) -> Result<Self, RecorderError> {
+        let mut mcap = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(256 * 1024))
+            .profile("")
+            .create(out)
+            .map_err(mcap_err)?;
+        let urdf = chain.urdf().as_bytes().to_vec();
+        mcap.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: "robot_description.urdf".into(),
+            media_type: "application/xml".into(),
+            data: urdf.into(),
+        })
+        .map_err(mcap_err)?;
+        let mut meta = BTreeMap::new();
+        meta.insert("robot_description".to_owned(), chain.urdf().to_owned());
+        meta.insert("base_link".to_owned(), chain.base_link().to_owned());
+        meta.insert("tip_link".to_owned(), chain.tip_link().to_owned());
+        mcap.write_metadata(&mcap::records::Metadata {
+            name: "robot_description".into(),
+            metadata: meta,
+        })
+        .map_err(mcap_err)?;
+        let mut channels = [0u16; 4];
+        for (i, (topic, schema_name, schema)) in schemas().into_iter().enumerate() {
+            let schema_id = mcap
+                .add_schema(schema_name, "jsonschema", schema.as_bytes())
+                .map_err(mcap_err)?;
+            channels[i] = mcap
+                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .map_err(mcap_err)?;
+        }
+        Ok(Writer {
+            mcap,
+            frames: LinkFrames::new(&chain),
+            chain,
+            channels,
+            sequence: [0; 4],
+            summary: RecordingSummary {
+                path,
+                ..Default::default()
+            },
+            tf_every,
+            states: 0,
+            last_flush: Instant::now(),
+        })
+    }
+
+    fn write(
+        &mut self,
+        channel: usize,
+        t: f64,
+        value: &serde_json::Value,
+    ) -> Result<(), RecorderError> {
+        let data = serde_json::to_vec(value).map_err(|e| RecorderError::Mcap(e.to_string()))?;
+        self.sequence[channel] += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[channel],
+            sequence: self.sequence[channel],
+            log_time: nanos(t),
+            publish_time: nanos(t),
+        };
+        self.mcap
+            .write_to_known_channel(&header, &data)
+            .map_err(mcap_err)?;
+        match channel {
+            INPUT => self.summary.input += 1,
+            STATE => self.summary.state += 1,
+            FEEDBACK => self.summary.feedback += 1,
+            _ => self.summary.tf += 1,
+        }
+        Ok(())
+    }
+
+    fn run(&mut self, consumer: &mut Consumer<Record>) -> Result<(), RecorderError> {
+        loop {
+            let mut idle = true;
+            while let Some(record) = consumer.pop() {
+                idle = false;
+                self.handle(&record)?;
+            }
+            if self.last_flush.elapsed() >= FLUSH_INTERVAL {
+                self.mcap.flush().map_err(mcap_err)?;
+                self.last_flush = Instant::now();
+            }
+            if idle {
+                if consumer.producer_gone() {
+                    // Drain what was pushed between the last pop and the producer leaving.
+                    while let Some(record) = consumer.pop() {
+                        self.handle(&record)?;
+                    }
+                    return Ok(());
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+    }
+
+    fn handle(&mut self, record: &Record) -> Result<(), RecorderError> {
+        match record {
+            Record::Input { t, msg } => {
+                let mut v =
+                    serde_json::to_value(msg).map_err(|e| RecorderError::Mcap(e.to_string()))?;
+                v["received"] = json!(t);
+                self.write(INPUT, *t, &v)
+            }
+            Record::State(s) => {
+                let v = serde_json::to_value(s).map_err(|e| RecorderError::Mcap(e.to_string()))?;
+                self.write(STATE, s.t, &v)?;
+                if self.states % self.tf_every == 0 {
+                    let tf = self.transforms(s);
+                    self.write(TF, s.t, &tf)?;
+                }
+                self.states += 1;
+                Ok(())
+            }
+            Record::Feedback(f) => {
+                let v = serde_json::to_value(f).map_err(|e| RecorderError::Mcap(e.to_string()))?;
+                self.write(FEEDBACK, f.t, &v)
+            }
+        }
+    }
+
+    /// `foxglove.FrameTransforms`: parent → child for every link, from FK of the measured joints.
+    fn transforms(&mut self, s: &RobotStateMsg) -> serde_json::Value {
+        let n = self.chain.dof();
+        if self.chain.link_frames(&s.q[..n], &mut self.frames).is_err() {
+            return json!({ "transforms": [] });
+        }
+        let sec = s.t.max(0.0).floor();
+        let stamp = json!({ "sec": sec as u64, "nsec": ((s.t.max(0.0) - sec) * 1e9) as u32 });
+        let mut parent_name = self.chain.base_link().to_owned();
+        let mut parent = IsometryMatrix3::identity();
+        let mut list = Vec::with_capacity(self.frames.len());
+        for (frame, name) in self.frames.as_slice().iter().zip(self.chain.link_names()) {
+            let local = parent.inverse() * frame;
+            let q = UnitQuaternion::from_rotation_matrix(&local.rotation);
+            let t = local.translation.vector;
+            list.push(json!({
+                "timestamp": stamp,
+                "parent_frame_id": parent_name,
+                "child_frame_id": name,
+                "translation": { "x": t.x, "y": t.y, "z": t.z },
+                "rotation": { "x": q.i, "y": q.j, "z": q.k, "w": q.w },
+            }));
+            parent = *frame;
+            parent_name = name.to_owned();
+        }
+        json!({ "transforms": list })
+    }
+
+    fn finish(&mut self, dropped: u64) -> Result<RecordingSummary, RecorderError> {
+        self.summary.dropped = dropped;
+        self.mcap.finish().map_err(mcap_err)?;
+        Ok(self.summary.clone())
+    }
+}
+
+/// `(topic, schema name, JSON schema)` of every channel.
+pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
+    let number = json!({ "type": "number" });
+    let integer = json!({ "type": "integer" });
+    let numbers = json!({ "type": "array", "items": { "type": "number" } });
+    let integers = json!({ "type": "array", "items": { "type": "integer" } });
+    let object = |props: Vec<(&str, serde_json::Value)>| {
+        let map: serde_json::Map<String, serde_json::Value> =
+            props.into_iter().map(|(k, v)| (k.to_owned(), v)).collect();
+        json!({ "type": "object", "properties": map })
+    };
+    let hand = object(vec![
+        ("position", numbers.clone()),
+        ("orientation", numbers.clone()),
+        ("trigger", number.clone()),
+        ("grip", number.clone()),
+        ("buttons", integer.clone()),
+        ("tracked", integer.clone()),
+    ]);
+    let input = object(vec![
+        ("seq", integer.clone()),
+        ("timestamp", number.clone()),
+        ("client_id", integer.clone()),
+        ("right", hand.clone()),
+        ("left", hand),
+        ("group", integer.clone()),
+        ("reserved", integer.clone()),
+        ("received", number.clone()),
+    ]);
+    let mut state_props = vec![];
+    for k in [
+        "cycle",
+        "input_seq",
+        "dof",
+        "mode",
+        "status",
+        "status_joint",
+        "has_target",
+        "collision",
+        "overruns",
+        "inputs_received",
+        "clients_seen",
+    ] {
+        state_props.push((k, integer.clone()));
+    }
+    for k in [
+        "t",
+        "sigma_min",
+        "sigma_min_position",
+        "twist",
+        "direction",
+        "period_error",
+        "compute_time",
+    ] {
+        state_props.push((k, number.clone()));
+    }
+    for k in [
+        "q",
+        "qd",
+        "q_cmd",
+        "flange_position",
+        "flange_orientation",
+        "target_position",
+        "target_orientation",
+    ] {
+        state_props.push((k, numbers.clone()));
+    }
+    let feedback = object(vec![
+        ("cycle", integer.clone()),
+        ("t", number.clone()),
+        ("dof", integer.clone()),
+        ("groups", integer.clone()),
+        ("normalized", numbers.clone()),
+        ("joint_state", integers.clone()),
+        ("color", integers.clone()),
+        ("hints", integers),
+        ("singular", integer.clone()),
+        ("haptic_hand", integer.clone()),
+        ("haptic_amplitude", number.clone()),
+        ("haptic_duration", number.clone()),
+        ("group_residuals", numbers),
+    ]);
+    let time = object(vec![("sec", integer.clone()), ("nsec", integer)]);
+    let vec3 = object(vec![
+        ("x", number.clone()),
+        ("y", number.clone()),
+        ("z", number.clone()),
+    ]);
+    let quat = object(vec![
+        ("x", number.clone()),
+        ("y", number.clone()),
+        ("z", number.clone()),
+        ("w", number),
+    ]);
+    let transform = object(vec![
+        ("timestamp", time),
+        ("parent_frame_id", json!({ "type": "string" })),
+        ("child_frame_id", json!({ "type": "string" })),
+        ("translation", vec3),
+        ("rotation", quat),
+    ]);
+    let tf = object(vec![(
+        "transforms",
+        json!({ "type": "array", "items": transform }),
+    )]);
+    [
+        ("/input", "selfmotion.OperatorInput", input.to_string()),
+        (
+            "/state",
+            "selfmotion.RobotState",
+            object(state_props).to_string(),
+        ),
+        ("/feedback", "selfmotion.Feedback", feedback.to_string()),
+        ("/tf", "foxglove.FrameTransforms", tf.to_string()),
+    ]
+}

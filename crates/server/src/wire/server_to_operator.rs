@@ -1,0 +1,190 @@
+//! Server → operator: the robot state and the operator feedback, one of each per cycle
+//! (services `selfmotion/state` and `selfmotion/feedback`).
+
+#[cfg(feature = "ipc")]
+use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::UnitQuaternion;
+use selfmotion_kinematics::{JointVector, MAX_GROUPS};
+use serde::Serialize;
+
+use super::MAX_JOINTS;
+use crate::core::{MeasuredState, TeleopOutput};
+use crate::cycle::CycleStats;
+
+/// Robot state (service `selfmotion/state`), one per control cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[repr(C)]
+#[cfg_attr(feature = "ipc", type_name("selfmotion::RobotState"))]
+pub struct RobotStateMsg {
+    /// Control cycle counter.
+    pub cycle: u64,
+    /// Server time since start, s.
+    pub t: f64,
+    /// Sequence number of the last accepted input (0 = none yet).
+    pub input_seq: u64,
+    /// Valid joints.
+    pub dof: u32,
+    /// 0 hold, 1 end-effector, 2 null-space.
+    pub mode: u32,
+    /// `StatusCode` as a number.
+    pub status: u32,
+    /// Joint at fault for joint-limit statuses, −1 otherwise.
+    pub status_joint: i32,
+    /// Measured joint positions, rad.
+    pub q: [f64; MAX_JOINTS],
+    /// Measured joint velocities, rad/s.
+    pub qd: [f64; MAX_JOINTS],
+    /// Commanded joint positions, rad.
+    pub q_cmd: [f64; MAX_JOINTS],
+    /// Flange position at the command, m, base frame.
+    pub flange_position: [f64; 3],
+    /// Flange orientation `[x, y, z, w]`.
+    pub flange_orientation: [f64; 4],
+    /// Target position (see `has_target`).
+    pub target_position: [f64; 3],
+    /// Target orientation `[x, y, z, w]`.
+    pub target_orientation: [f64; 4],
+    /// 1 when a target exists (end-effector or null-space mode).
+    pub has_target: u32,
+    /// 1 when the backend reports contact.
+    pub collision: u32,
+    /// σ_min(J).
+    pub sigma_min: f64,
+    /// σ_min(J_p).
+    pub sigma_min_position: f64,
+    /// Left-hand twist since engaging null space, rad.
+    pub twist: f64,
+    /// Null-space speed factor −1..1.
+    pub direction: f64,
+    /// Start-of-cycle lateness against the absolute deadline, s.
+    pub period_error: f64,
+    /// Compute time of the previous cycle, s.
+    pub compute_time: f64,
+    /// Cycles that overran their period so far.
+    pub overruns: u64,
+    /// Input samples received in this cycle.
+    pub inputs_received: u32,
+    /// Distinct clients seen since start.
+    pub clients_seen: u32,
+}
+
+/// Operator feedback (service `selfmotion/feedback`), one per control cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[repr(C)]
+#[cfg_attr(feature = "ipc", type_name("selfmotion::Feedback"))]
+pub struct FeedbackMsg {
+    /// Control cycle counter.
+    pub cycle: u64,
+    /// Server time, s.
+    pub t: f64,
+    /// Valid joints.
+    pub dof: u32,
+    /// Valid groups.
+    pub groups: u32,
+    /// Joint position between its limits, 0..1.
+    pub normalized: [f64; MAX_JOINTS],
+    /// Per joint: 0 ok, 1 near, 2 at lower limit, 3 at upper limit.
+    pub joint_state: [u8; MAX_JOINTS],
+    /// Per joint: 0 green, 1 red, 2 magenta.
+    pub color: [u8; MAX_JOINTS],
+    /// Per group: hint −1 / 0 / +1.
+    pub hints: [i8; MAX_GROUPS],
+    /// 1 when singular.
+    pub singular: u32,
+    /// Haptic pulse: −1 none, 0 left, 1 right.
+    pub haptic_hand: i32,
+    /// Pulse amplitude 0..1.
+    pub haptic_amplitude: f64,
+    /// Pulse duration, s.
+    pub haptic_duration: f64,
+    /// Per group: share of the motion outside the group (0 = pure).
+    pub group_residuals: [f64; MAX_GROUPS],
+}
+
+fn quat(r: &nalgebra::Rotation3<f64>) -> [f64; 4] {
+    let q = UnitQuaternion::from_rotation_matrix(r);
+    [q.i, q.j, q.k, q.w]
+}
+
+fn array(v: &JointVector) -> [f64; MAX_JOINTS] {
+    let mut a = [0.0; MAX_JOINTS];
+    a.copy_from_slice(v.as_slice());
+    a
+}
+
+impl RobotStateMsg {
+    /// The state message of one cycle.
+    pub fn new(
+        out: &TeleopOutput,
+        measured: &MeasuredState,
+        dof: usize,
+        stats: &CycleStats,
+    ) -> Self {
+        let (target_position, target_orientation, has_target) = match &out.target {
+            Some(t) => (t.translation.vector.into(), quat(&t.rotation), 1),
+            None => ([0.0; 3], [0.0, 0.0, 0.0, 1.0], 0),
+        };
+        RobotStateMsg {
+            cycle: stats.cycle,
+            t: stats.t,
+            input_seq: out.input_seq.unwrap_or(0),
+            dof: dof as u32,
+            mode: out.mode as u32,
+            status: out.status.code as u32,
+            status_joint: out.status.joint.map_or(-1, i32::from),
+            q: array(&measured.q),
+            qd: array(&measured.qd),
+            q_cmd: array(&out.q_cmd),
+            flange_position: out.flange.translation.vector.into(),
+            flange_orientation: quat(&out.flange.rotation),
+            target_position,
+            target_orientation,
+            has_target,
+            collision: u32::from(measured.collision),
+            sigma_min: out.feedback.sigma_min,
+            sigma_min_position: out.feedback.sigma_min_position,
+            twist: out.twist,
+            direction: out.direction,
+            period_error: stats.period_error,
+            compute_time: stats.compute_time,
+            overruns: stats.overruns,
+            inputs_received: stats.inputs_received,
+            clients_seen: stats.clients_seen,
+        }
+    }
+}
+
+impl FeedbackMsg {
+    /// The feedback message of one cycle.
+    pub fn new(out: &TeleopOutput, stats: &CycleStats) -> Self {
+        let f = &out.feedback;
+        let mut msg = FeedbackMsg {
+            cycle: stats.cycle,
+            t: stats.t,
+            dof: f.dof as u32,
+            groups: f.groups as u32,
+            normalized: [0.0; MAX_JOINTS],
+            joint_state: [0; MAX_JOINTS],
+            color: [0; MAX_JOINTS],
+            hints: f.hints,
+            singular: u32::from(f.singular),
+            haptic_hand: -1,
+            haptic_amplitude: 0.0,
+            haptic_duration: 0.0,
+            group_residuals: f.group_residuals,
+        };
+        for (i, j) in f.joints.iter().enumerate().take(f.dof) {
+            msg.normalized[i] = j.normalized;
+            msg.joint_state[i] = j.state as u8;
+            msg.color[i] = j.color as u8;
+        }
+        if let Some(p) = f.haptic {
+            msg.haptic_hand = p.hand as i32;
+            msg.haptic_amplitude = p.amplitude;
+            msg.haptic_duration = p.duration;
+        }
+        msg
+    }
+}
