@@ -5,7 +5,7 @@ import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import URDFLoader from 'urdf-loader';
 
-import { ROBOT_TO_XR } from './frames.js';
+import { ROBOT_TO_XR } from './coordinates.js';
 
 export class Scene {
   constructor(canvasParent) {

@@ -1,5 +1,5 @@
 // VR mode (WebXR immersive-vr): controller grip poses become operator input in the robot's world
-// frame (frames.js); right trigger = end-effector clutch; left trigger + selected group =
+// frame (coordinates.js); right trigger = end-effector clutch; left trigger + selected group =
 // null-space clutch, the left controller's twist about its pointing axis giving the direction;
 // group buttons on the panel above the left controller are picked with a laser pointer from the
 // right controller (point, then squeeze the right grip); pressing the right trigger twice quickly
@@ -7,7 +7,7 @@
 // monitor names.
 import * as THREE from 'three';
 
-import { Recenter } from './frames.js';
+import { Recenter } from './coordinates.js';
 
 const DOUBLE_PRESS_S = 0.4;
 const SHORT_PRESS_S = 0.25;
