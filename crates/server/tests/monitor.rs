@@ -2,7 +2,7 @@
 
 use selfmotion_kinematics::{Chain, JointGroups, KinematicsState};
 use selfmotion_server::{
-    BarColor, JointStatus, Mode, Monitor, MonitorConfig, Side, Status, StatusCode,
+    BarColor, Feedback, JointStatus, Mode, Monitor, MonitorConfig, Side, Status, StatusCode,
 };
 
 const THRESHOLDS: (f64, f64) = (0.02, 0.01);
@@ -14,14 +14,23 @@ fn kinematics_at(q: &[f64]) -> (Chain, KinematicsState) {
     (chain, kin)
 }
 
-#[test]
-fn joints_away_from_their_limits_are_ok_and_green() {
-    let (chain, kin) = kinematics_at(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]);
-    let fb = Monitor::default().evaluate(
+/// The feedback of a fresh monitor at `q` after a cycle in `mode` with `status`.
+fn feedback_at(q: &[f64], mode: Mode, status: Status) -> Feedback {
+    let (chain, kin) = kinematics_at(q);
+    Monitor::default().evaluate(
         &chain,
         &kin,
         &MonitorConfig::default(),
         THRESHOLDS,
+        mode,
+        status,
+    )
+}
+
+#[test]
+fn joints_away_from_their_limits_are_ok_and_green() {
+    let fb = feedback_at(
+        &[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0],
         Mode::EndEffector,
         Status::OK,
     );
@@ -80,12 +89,8 @@ fn a_joint_at_its_upper_limit_is_red_and_pulses_once() {
 fn a_joint_within_the_near_band_is_near() {
     let chain = Chain::iiwa7();
     let near = chain.joints()[3].limits.lower + 5f64.to_radians();
-    let (chain, kin) = kinematics_at(&[0.0, 0.6, 0.0, near, 0.0, 0.9, 0.0]);
-    let fb = Monitor::default().evaluate(
-        &chain,
-        &kin,
-        &MonitorConfig::default(),
-        THRESHOLDS,
+    let fb = feedback_at(
+        &[0.0, 0.6, 0.0, near, 0.0, 0.9, 0.0],
         Mode::Hold,
         Status::OK,
     );
@@ -95,16 +100,12 @@ fn a_joint_within_the_near_band_is_near() {
 
 #[test]
 fn the_halting_joint_is_red_even_before_it_reaches_the_limit() {
-    let (chain, kin) = kinematics_at(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]);
     let status = Status {
         code: StatusCode::HaltJointLimit,
         joint: Some(5),
     };
-    let fb = Monitor::default().evaluate(
-        &chain,
-        &kin,
-        &MonitorConfig::default(),
-        THRESHOLDS,
+    let fb = feedback_at(
+        &[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0],
         Mode::EndEffector,
         status,
     );
@@ -115,12 +116,8 @@ fn the_halting_joint_is_red_even_before_it_reaches_the_limit() {
 #[test]
 fn a_singular_arm_turns_every_free_bar_magenta() {
     // A4 = 0 stretches the arm: the full Jacobian loses rank.
-    let (chain, kin) = kinematics_at(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-    let fb = Monitor::default().evaluate(
-        &chain,
-        &kin,
-        &MonitorConfig::default(),
-        THRESHOLDS,
+    let fb = feedback_at(
+        &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         Mode::EndEffector,
         Status::OK,
     );
@@ -133,15 +130,9 @@ fn hints_point_each_group_away_from_the_joint_nearest_its_limit() {
     // A6 near its upper limit: groups that move A6 hint the direction that lowers it.
     let chain = Chain::iiwa7();
     let a6 = chain.joints()[5].limits.upper - 0.05;
-    let (chain, kin) = kinematics_at(&[0.0, 0.6, 0.0, -1.2, 0.0, a6, 0.0]);
-    let fb = Monitor::default().evaluate(
-        &chain,
-        &kin,
-        &MonitorConfig::default(),
-        THRESHOLDS,
-        Mode::NullSpace,
-        Status::OK,
-    );
+    let q = [0.0, 0.6, 0.0, -1.2, 0.0, a6, 0.0];
+    let fb = feedback_at(&q, Mode::NullSpace, Status::OK);
+    let (_, kin) = kinematics_at(&q);
     for (g, v) in kin.group_vectors().iter().enumerate() {
         let hint = fb.hints[g];
         if v.available && v.vector[5].abs() > 1e-6 {

@@ -6,7 +6,8 @@ mod common;
 use common::*;
 use selfmotion_server::{Hand, MeasuredState, Mode, OperatorInput, StatusCode};
 
-/// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`.
+/// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`: it
+/// decelerates within the acceleration limit (never faster than it moved) and comes to rest.
 fn refused(bad: OperatorInput, expected: StatusCode) {
     let mut teleop = teleop();
     let mut m = MeasuredState::at_rest(&Q0);
@@ -25,15 +26,26 @@ fn refused(bad: OperatorInput, expected: StatusCode) {
         m = follow(&out);
         last = Some(out);
     }
-    let before = last.unwrap().q_cmd;
-    let out = teleop.step(Some(&bad), &m, DT);
-    assert_eq!(out.status.code, expected);
-    assert_eq!(out.mode, Mode::Hold);
-    assert_eq!(out.q_cmd, before, "the arm must hold");
+    let mut previous = last.unwrap().q_cmd;
+    let mut speed = f64::INFINITY;
+    for _ in 0..200 {
+        let out = teleop.step(Some(&bad), &m, DT);
+        assert_eq!(out.status.code, expected);
+        assert_eq!(out.mode, Mode::Hold);
+        let step = (out.q_cmd - previous).norm();
+        assert!(
+            step <= speed + 1e-15,
+            "the arm must slow down, not speed up"
+        );
+        speed = step;
+        previous = out.q_cmd;
+        m = follow(&out);
+    }
+    assert_eq!(speed, 0.0, "the arm must come to rest");
 }
 
 fn good(seq: u64) -> OperatorInput {
-    input(seq, right_hand([0.6, 0.0, 1.0], 1.0), Hand::ABSENT, None)
+    input(seq, right_hand([0.5, 0.0, 1.0], 1.0), Hand::ABSENT, None)
 }
 
 #[test]

@@ -54,8 +54,16 @@ fn disabled_null_space_keeps_the_left_hand_from_moving_the_arm() {
             1.0,
         )
     };
-    s.step(None, Some(left(0.0)), Some(0), 10).unwrap();
-    let st = s.step(None, Some(left(0.8)), Some(0), 500).unwrap();
+    // A hand turns over a few inputs (a jump of more than 30° in one input is refused).
+    let turn = |s: &mut selfmotion_server::apps::session::Session| {
+        s.step(None, Some(left(0.0)), Some(0), 10).unwrap();
+        for k in 1..8 {
+            s.step(None, Some(left(0.1 * k as f64)), Some(0), 10)
+                .unwrap();
+        }
+        s.step(None, Some(left(0.8)), Some(0), 500).unwrap()
+    };
+    let st = turn(&mut s);
     assert_eq!(st.mode, Mode::Hold);
     assert!(st.q.iter().zip(Q0).all(|(a, b)| (a - b).abs() < 1e-9));
 
@@ -63,8 +71,7 @@ fn disabled_null_space_keeps_the_left_hand_from_moving_the_arm() {
         .q0(Q0.to_vec())
         .build()
         .unwrap();
-    enabled.step(None, Some(left(0.0)), Some(0), 10).unwrap();
-    let moved = enabled.step(None, Some(left(0.8)), Some(0), 500).unwrap();
+    let moved = turn(&mut enabled);
     assert_eq!(moved.mode, Mode::NullSpace);
     assert!((moved.q[0] - Q0[0]).abs() > 0.05);
 }

@@ -87,9 +87,11 @@ proptest! {
         let start = Chain::iiwa7().flange_pose(&Q0).unwrap();
         let hand0 = [0.2, 0.1, 1.0];
         let mut out = teleop.step(Some(&input(1, right_hand(hand0, 1.0), Hand::ABSENT, None)), &measured, DT);
-        let moved = [hand0[0] + dx, hand0[1] + dy, hand0[2] + dz];
-        for seq in 2..1500 {
-            out = teleop.step(Some(&input(seq, right_hand(moved, 1.0), Hand::ABSENT, None)), &measured, DT);
+        // The hand moves there over 0.2 s (a jump of more than 0.1 m in one input is refused).
+        for seq in 2..1500u64 {
+            let f = ((seq - 1) as f64 / 200.0).min(1.0);
+            let hand = [hand0[0] + f * dx, hand0[1] + f * dy, hand0[2] + f * dz];
+            out = teleop.step(Some(&input(seq, right_hand(hand, 1.0), Hand::ABSENT, None)), &measured, DT);
             measured = follow(&out);
         }
         let goal = start.translation.vector + Vector3::new(dx, dy, dz);
@@ -120,6 +122,20 @@ fn null_space_holds_flange_within_1mm_while_group_1_turns_2_rad() {
         orientation: [twist.i, twist.j, twist.k, twist.w],
         ..level
     };
+    // The hand turns to 0.6 rad over 20 inputs (a turn of more than 30° in one input is refused).
+    for k in 1..=20 {
+        seq += 1;
+        let partial = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.03 * k as f64);
+        let hand = Hand {
+            orientation: [partial.i, partial.j, partial.k, partial.w],
+            ..level
+        };
+        measured = follow(&teleop.step(
+            Some(&input(seq, Hand::ABSENT, hand, Some(0))),
+            &measured,
+            DT,
+        ));
+    }
     let mut last = Q0;
     while turned < 2.0 && seq < 20_000 {
         seq += 1;

@@ -143,10 +143,21 @@ impl Default for MonitorConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InputConfig {
-    /// No new input for longer than this (seconds) holds the arm (MoveIt Servo's default 0.1 s).
+    /// No new input for longer than this (seconds) holds the arm (MoveIt Servo's default 0.1 s);
+    /// also the length of an operator client's control lease.
     pub timeout: f64,
     /// Allowed deviation of a quaternion's norm from 1.
     pub quaternion_tolerance: f64,
+    /// Lower corner of the operator workspace, m, in the hands' world frame (default a box of
+    /// ±3 m around the base): a tracked hand outside it is refused.
+    pub workspace_min: [f64; 3],
+    /// Upper corner of the operator workspace, m.
+    pub workspace_max: [f64; 3],
+    /// Largest move of a tracked hand between two inputs, m (default 0.1: a tracking glitch,
+    /// not a hand, moves farther in one input); beyond it the input is refused.
+    pub max_hand_jump: f64,
+    /// Largest turn of a tracked hand between two inputs, degrees (default 30).
+    pub max_hand_jump_deg: f64,
 }
 
 impl Default for InputConfig {
@@ -154,7 +165,58 @@ impl Default for InputConfig {
         InputConfig {
             timeout: 0.1,
             quaternion_tolerance: 1e-3,
+            workspace_min: [-3.0; 3],
+            workspace_max: [3.0; 3],
+            max_hand_jump: 0.1,
+            max_hand_jump_deg: 30.0,
         }
+    }
+}
+
+/// Command shaping (after the controllers, before the robot; see
+/// [`shaping`](crate::core::shaping)). Defaults and their sources are in `docs/safety.md`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShapingConfig {
+    /// Whether commands are shaped (default true; switch it off only for offline kinematic
+    /// studies — a real robot needs it).
+    pub enabled: bool,
+    /// Acceleration limit of every joint, rad/s² (default 10; Franka's documented joint limits
+    /// are 7.5–20 rad/s², KUKA publishes none for the iiwa).
+    pub acceleration: f64,
+    /// Per-joint acceleration limits, rad/s², overriding `acceleration` (empty: all equal).
+    pub joint_acceleration: Vec<f64>,
+    /// Flange linear speed limit, m/s (default 0.25: ISO 10218-1's reduced speed for
+    /// hand-guided and teach operation).
+    pub cartesian_speed: f64,
+    /// Flange angular speed limit, degrees/s (default 90).
+    pub angular_speed_deg: f64,
+}
+
+impl Default for ShapingConfig {
+    fn default() -> Self {
+        ShapingConfig {
+            enabled: true,
+            acceleration: 10.0,
+            joint_acceleration: Vec::new(),
+            cartesian_speed: 0.25,
+            angular_speed_deg: 90.0,
+        }
+    }
+}
+
+/// When the core re-starts from the measured robot state.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResyncConfig {
+    /// A measured joint farther than this from the command, rad (default 0.05), re-syncs the
+    /// core to the measured state and requires a fresh clutch.
+    pub tolerance: f64,
+}
+
+impl Default for ResyncConfig {
+    fn default() -> Self {
+        ResyncConfig { tolerance: 0.05 }
     }
 }
 
@@ -174,6 +236,10 @@ pub struct TeleopConfig {
     pub monitor: MonitorConfig,
     /// Input validation.
     pub input: InputConfig,
+    /// Command shaping.
+    pub shaping: ShapingConfig,
+    /// Re-sync to the measured state.
+    pub resync: ResyncConfig,
     /// Joint groups as lists of 0-based joint indices (default: the thesis' four iiwa groups).
     pub groups: Vec<Vec<usize>>,
 }
@@ -187,6 +253,8 @@ impl Default for TeleopConfig {
             null_space: NullSpaceConfig::default(),
             monitor: MonitorConfig::default(),
             input: InputConfig::default(),
+            shaping: ShapingConfig::default(),
+            resync: ResyncConfig::default(),
             groups: vec![vec![0, 1, 2], vec![1, 3, 5], vec![0, 3, 4], vec![6]],
         }
     }
@@ -304,6 +372,35 @@ impl TeleopConfig {
         }
         non_negative("monitor.haptic_duration_ms", m.haptic_duration_ms)?;
         positive("input.timeout", self.input.timeout)?;
+        let i = &self.input;
+        if (0..3).any(|k| {
+            !(i.workspace_min[k].is_finite()
+                && i.workspace_max[k].is_finite()
+                && i.workspace_min[k] < i.workspace_max[k])
+        }) {
+            return Err(ConfigError::InvalidValue {
+                field: "input.workspace_min",
+                reason: "workspace corners must be finite with min < max on every axis".into(),
+            });
+        }
+        positive("input.max_hand_jump", i.max_hand_jump)?;
+        positive("input.max_hand_jump_deg", i.max_hand_jump_deg)?;
+        let sh = &self.shaping;
+        positive("shaping.acceleration", sh.acceleration)?;
+        positive("shaping.cartesian_speed", sh.cartesian_speed)?;
+        positive("shaping.angular_speed_deg", sh.angular_speed_deg)?;
+        if !sh.joint_acceleration.is_empty() {
+            if sh.joint_acceleration.len() != dof {
+                return Err(ConfigError::InvalidValue {
+                    field: "shaping.joint_acceleration",
+                    reason: format!("needs {dof} values, got {}", sh.joint_acceleration.len()),
+                });
+            }
+            for a in &sh.joint_acceleration {
+                positive("shaping.joint_acceleration", *a)?;
+            }
+        }
+        positive("resync.tolerance", self.resync.tolerance)?;
         positive(
             "input.quaternion_tolerance",
             self.input.quaternion_tolerance,

@@ -2,7 +2,8 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::core::status::StatusCode;
+use super::config::InputConfig;
+use super::status::StatusCode;
 
 /// One hand controller: pose in the world frame, analog trigger and grip, buttons.
 ///
@@ -64,6 +65,14 @@ impl Hand {
         UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
     }
 
+    /// Whether every number of the pose is finite.
+    pub fn is_finite(&self) -> bool {
+        self.position
+            .iter()
+            .chain(&self.orientation)
+            .all(|v| v.is_finite())
+    }
+
     fn validate(&self, quaternion_tolerance: f64) -> Result<(), StatusCode> {
         if !self.tracked {
             return Ok(());
@@ -117,5 +126,20 @@ impl OperatorInput {
             }
         }
         Ok(())
+    }
+
+    /// Checks that every tracked hand is inside the operator workspace of `config`.
+    pub fn check_workspace(&self, config: &InputConfig) -> Result<(), StatusCode> {
+        let inside = |h: &Hand| {
+            !h.tracked
+                || (0..3).all(|k| {
+                    (config.workspace_min[k]..=config.workspace_max[k]).contains(&h.position[k])
+                })
+        };
+        if inside(&self.right) && inside(&self.left) {
+            Ok(())
+        } else {
+            Err(StatusCode::InputOutOfWorkspace)
+        }
     }
 }

@@ -14,6 +14,7 @@ pub mod limits;
 mod measured;
 pub mod monitor;
 pub mod null_space;
+pub mod shaping;
 pub mod status;
 pub mod switcher;
 
@@ -24,8 +25,9 @@ pub use measured::MeasuredState;
 
 use config::{ConfigError, TeleopConfig};
 use end_effector::{Anchor, Arm, Step};
-use input::OperatorInput;
+use input::{Hand, OperatorInput};
 use monitor::{Feedback, Monitor};
+use shaping::{Shaper, ShapingLimits};
 use status::{Status, StatusCode};
 use switcher::{Mode, Switcher};
 
@@ -87,8 +89,14 @@ pub struct Teleop {
     last_seq: Option<u64>,
     last_input: Option<OperatorInput>,
     last_input_time: f64,
-    /// Set by a refused input and kept until a valid new input arrives: the arm holds meanwhile.
-    refusal: Option<StatusCode>,
+    /// The hands of the previous input received (tracked ones), for the jump check.
+    last_hands: [Option<Hand>; 2],
+    resync_request: Option<StatusCode>,
+    /// The backend reported a fault; the next healthy state re-syncs.
+    faulted: bool,
+    shaper: Shaper,
+    shaping: ShapingLimits,
+    dt: f64,
     time: f64,
     monitor: Monitor,
 }
@@ -98,6 +106,20 @@ impl Teleop {
     pub fn new(chain: Chain, config: TeleopConfig) -> Result<Self, ConfigError> {
         let groups = config.validate(chain.dof())?;
         let kin = KinematicsState::new(&chain, groups);
+        let sh = &config.shaping;
+        let mut acceleration = JointVector::zeros();
+        for i in 0..chain.dof() {
+            acceleration[i] = sh
+                .joint_acceleration
+                .get(i)
+                .copied()
+                .unwrap_or(sh.acceleration);
+        }
+        let shaping = ShapingLimits {
+            acceleration,
+            cartesian_speed: sh.cartesian_speed,
+            angular_speed: sh.angular_speed_deg.to_radians(),
+        };
         Ok(Teleop {
             damping: config.damping(),
             chain,
@@ -112,7 +134,12 @@ impl Teleop {
             last_seq: None,
             last_input: None,
             last_input_time: 0.0,
-            refusal: None,
+            last_hands: [None; 2],
+            resync_request: None,
+            faulted: false,
+            shaper: Shaper::default(),
+            shaping,
+            dt: 0.0,
             time: 0.0,
             monitor: Monitor::default(),
         })
@@ -168,12 +195,29 @@ impl Teleop {
         self.anchor = None;
         self.last_input = None;
         self.last_seq = None;
-        self.refusal = None;
+        self.last_hands = [None; 2];
+        self.resync_request = None;
+        self.faulted = false;
+        self.shaper.reset();
+    }
+
+    /// Asks for a re-sync: the next step re-starts from the measured state, holds with `reason`
+    /// and needs a fresh clutch (the loop stalled, the owner changed, the robot reconnected).
+    pub fn request_resync(&mut self, reason: StatusCode) {
+        self.resync_request = Some(reason);
+    }
+
+    /// Requires a fresh clutch (both triggers let go) before the arm moves again, e.g. when
+    /// another client takes control; the command stays.
+    pub fn require_reclutch(&mut self) {
+        self.switcher.require_release();
+        self.anchor = None;
     }
 
     /// Runs one control cycle of period `dt` seconds. `input` is the newest operator input
     /// received since the last cycle, if any. Never allocates, never panics on bad input, and
-    /// never commands a joint outside its limits or faster than its velocity limit.
+    /// never commands a joint outside its limits or faster than its velocity and acceleration
+    /// limits.
     pub fn step(
         &mut self,
         input: Option<&OperatorInput>,
@@ -185,37 +229,47 @@ impl Teleop {
             return self.hold_output(Status::of(StatusCode::InvalidPeriod));
         }
         self.time += dt;
+        self.dt = dt;
         if measured.q.iter().take(n).any(|v| !v.is_finite()) {
             return self.hold_output(Status::of(StatusCode::MeasuredStateInvalid));
         }
         if !self.initialized {
-            for i in 0..n {
-                self.q_cmd[i] = self.chain.joints()[i].limits.clamp(measured.q[i]);
-            }
-            self.kin
-                .update(&self.chain, &self.q_cmd.as_slice()[..n])
-                .expect("finite, in range");
+            self.sync_to(measured);
             self.initialized = true;
         }
 
         // Input: accept, ignore a repeat, or refuse.
-        let mut refusal = None;
-        if let Some(inp) = input {
-            match self.last_seq {
-                Some(last) if inp.seq == last => {}
-                Some(last) if inp.seq < last => refusal = Some(StatusCode::InputStaleSequence),
-                _ => {
-                    match inp.validate(self.groups.len(), self.config.input.quaternion_tolerance) {
-                        Ok(()) => {
-                            self.last_seq = Some(inp.seq);
-                            self.last_input = Some(*inp);
-                            self.last_input_time = self.time;
-                        }
-                        Err(code) => refusal = Some(code),
-                    }
-                }
-            }
+        let refusal = input.and_then(|inp| self.admit(inp));
+
+        // Re-sync to the robot: on request, after a fault, or when it deviates from the command.
+        let resync = if let Some(reason) = self.resync_request.take() {
+            Some(reason)
+        } else if measured.backend_fault {
+            self.faulted = true;
+            None
+        } else if std::mem::take(&mut self.faulted) {
+            Some(StatusCode::Resynced)
+        } else if (0..n)
+            .any(|i| (measured.q[i] - self.q_cmd[i]).abs() > self.config.resync.tolerance)
+        {
+            Some(StatusCode::TrackingDeviation)
+        } else {
+            None
+        };
+        if let Some(reason) = resync {
+            self.sync_to(measured);
+            self.switcher.require_release();
+            self.anchor = None;
+            return self.finish(
+                Mode::Hold,
+                Status::of(reason),
+                JointVector::zeros(),
+                None,
+                0.0,
+                0.0,
+            );
         }
+
         let status_before = if let Some(code) = refusal {
             Some(Status::of(code))
         } else if measured.backend_fault {
@@ -281,7 +335,12 @@ impl Teleop {
                 self.finish_step(Mode::NullSpace, step, twist, direction)
             }
             _ => {
-                let status = if self.switcher.left_engaged() && inp.group.is_none() {
+                let waiting = self.switcher.awaiting_release()
+                    && (inp.right.clutch_value() > self.config.clutch.release
+                        || inp.left.clutch_value() > self.config.clutch.release);
+                let status = if waiting {
+                    Status::of(StatusCode::ReclutchRequired)
+                } else if self.switcher.left_engaged() && inp.group.is_none() {
                     Status::of(StatusCode::NoGroupSelected)
                 } else {
                     Status::OK
@@ -302,11 +361,37 @@ impl Teleop {
         direction: f64,
     ) -> TeleopOutput {
         let n = self.chain.dof();
-        if dq.iter().all(|v| v.is_finite()) && dq.norm() > 0.0 {
-            self.q_cmd = limits::clamp_step(&self.q_cmd, &dq, &self.chain);
+        let mut dq = if dq.iter().all(|v| v.is_finite()) {
+            dq
+        } else {
+            JointVector::zeros()
+        };
+        let mut status = status;
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            // No valid period yet (a refused period): hold exactly where the command is.
+            dq = JointVector::zeros();
+        } else if self.config.shaping.enabled {
+            let shaped = self.shaper.shape(
+                &self.chain,
+                &self.shaping,
+                &self.q_cmd,
+                self.kin.jacobian(),
+                &mut dq,
+                self.dt,
+            );
+            if shaped.cartesian_limited && status.code == StatusCode::Ok {
+                status = Status::of(StatusCode::CartesianSpeedLimited);
+            }
+        }
+        if dq.norm() > 0.0 {
+            let next = limits::clamp_step(&self.q_cmd, &dq, &self.chain);
+            self.shaper.taken(&(next - self.q_cmd), self.dt);
+            self.q_cmd = next;
             self.kin
                 .update(&self.chain, &self.q_cmd.as_slice()[..n])
                 .expect("finite, in range");
+        } else {
+            self.shaper.reset();
         }
         let ee = &self.config.end_effector;
         let feedback = self.monitor.evaluate(
@@ -332,6 +417,71 @@ impl Teleop {
             time: self.time,
             input_seq: self.last_seq,
         }
+    }
+
+    /// Takes an input: `None` when accepted (or a repeat), else the refusal.
+    fn admit(&mut self, inp: &OperatorInput) -> Option<StatusCode> {
+        let jump = self.hand_jump(inp);
+        self.last_hands = [
+            inp.right.tracked.then_some(inp.right),
+            inp.left.tracked.then_some(inp.left),
+        ];
+        match self.last_seq {
+            Some(last) if inp.seq == last => None,
+            Some(last) if inp.seq < last => Some(StatusCode::InputStaleSequence),
+            _ => {
+                let checked = inp
+                    .validate(self.groups.len(), self.config.input.quaternion_tolerance)
+                    .and_then(|()| inp.check_workspace(&self.config.input))
+                    .and_then(|()| {
+                        if jump {
+                            Err(StatusCode::InputHandJump)
+                        } else {
+                            Ok(())
+                        }
+                    });
+                match checked {
+                    Ok(()) => {
+                        self.last_seq = Some(inp.seq);
+                        self.last_input = Some(*inp);
+                        self.last_input_time = self.time;
+                        None
+                    }
+                    Err(code) => Some(code),
+                }
+            }
+        }
+    }
+
+    /// Whether a tracked hand of `inp` moved or turned farther than allowed since the previous
+    /// input (compared with the previous input received, refused or not, so that a hand that
+    /// really moved is accepted again from its new place on).
+    fn hand_jump(&self, inp: &OperatorInput) -> bool {
+        let c = &self.config.input;
+        [
+            (&inp.right, &self.last_hands[0]),
+            (&inp.left, &self.last_hands[1]),
+        ]
+        .into_iter()
+        .any(|(now, before)| match before {
+            Some(b) if now.tracked && now.is_finite() && b.is_finite() => {
+                (now.position_vector() - b.position_vector()).norm() > c.max_hand_jump
+                    || now.rotation().angle_to(&b.rotation()) > c.max_hand_jump_deg.to_radians()
+            }
+            _ => false,
+        })
+    }
+
+    /// Re-starts the command from the measured joints (clamped into the limits), at rest.
+    fn sync_to(&mut self, measured: &MeasuredState) {
+        let n = self.chain.dof();
+        for i in 0..n {
+            self.q_cmd[i] = self.chain.joints()[i].limits.clamp(measured.q[i]);
+        }
+        self.kin
+            .update(&self.chain, &self.q_cmd.as_slice()[..n])
+            .expect("finite, in range");
+        self.shaper.reset();
     }
 
     fn arm(&self) -> Arm<'_> {

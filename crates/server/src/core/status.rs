@@ -24,6 +24,17 @@ pub enum StatusCode {
     InputStaleSequence = 7,
     /// The left clutch is pressed but no joint group is selected: holding.
     NoGroupSelected = 8,
+    /// A tracked hand is outside the operator workspace (`input.workspace_min/max`): refused,
+    /// holding; the next valid input re-anchors the clutch.
+    InputOutOfWorkspace = 9,
+    /// A tracked hand moved or turned farther than `input.max_hand_jump(_deg)` since the
+    /// previous input (a tracking glitch): refused, holding; the next valid input re-anchors.
+    InputHandJump = 10,
+    /// Another operator client owns control: this client's input is refused (it may watch).
+    NotOwner = 11,
+    /// Holding until the clutch is released and pressed again (after a re-sync or a change of
+    /// owner, a clutch still held from before does not move the arm).
+    ReclutchRequired = 12,
     /// The step would have moved a joint past its limit: the arm stopped at the limit.
     HaltJointLimit = 20,
     /// The step would have entered a singularity (σ_min below the threshold): not executed.
@@ -32,19 +43,32 @@ pub enum StatusCode {
     JointLimitActive = 22,
     /// Damped policy: damping is active near a singularity (motion continues, less accurately).
     SingularityDamped = 23,
+    /// The flange speed was limited to `shaping.cartesian_speed` / `angular_speed_deg` (the
+    /// hand moves faster than the arm may follow); motion continues.
+    CartesianSpeedLimited = 24,
     /// The measured joint state has the wrong size or a non-finite value: holding.
     MeasuredStateInvalid = 30,
     /// The cycle period is not finite and positive (or longer than 1 s): holding.
     InvalidPeriod = 31,
     /// The backend reports a collision: holding.
     Collision = 32,
-    /// The backend failed (an external robot sent no state within its timeout): holding.
+    /// The backend failed (an external robot sent no state within its timeout, or an invalid
+    /// one): holding.
     BackendFault = 33,
+    /// The robot came back after a fault (or connected): the core re-started from the measured
+    /// state; clutch again.
+    Resynced = 34,
+    /// The measured joints are farther than `resync.tolerance` from the command (the arm was
+    /// pushed, blocked or moved by someone else): re-synced to the measured state; clutch again.
+    TrackingDeviation = 35,
+    /// The loop missed more than `loop.max_missed_periods` periods (the process was stopped or
+    /// starved): holding, re-synced to the measured state; clutch again.
+    LoopStalled = 36,
 }
 
 impl StatusCode {
     /// Every code, in numeric order.
-    pub const ALL: [StatusCode; 17] = [
+    pub const ALL: [StatusCode; 25] = [
         StatusCode::Ok,
         StatusCode::NoInput,
         StatusCode::InputTimeout,
@@ -54,14 +78,22 @@ impl StatusCode {
         StatusCode::InputUnknownGroup,
         StatusCode::InputStaleSequence,
         StatusCode::NoGroupSelected,
+        StatusCode::InputOutOfWorkspace,
+        StatusCode::InputHandJump,
+        StatusCode::NotOwner,
+        StatusCode::ReclutchRequired,
         StatusCode::HaltJointLimit,
         StatusCode::HaltSingularity,
         StatusCode::JointLimitActive,
         StatusCode::SingularityDamped,
+        StatusCode::CartesianSpeedLimited,
         StatusCode::MeasuredStateInvalid,
         StatusCode::InvalidPeriod,
         StatusCode::Collision,
         StatusCode::BackendFault,
+        StatusCode::Resynced,
+        StatusCode::TrackingDeviation,
+        StatusCode::LoopStalled,
     ];
 
     /// The code with wire number `code` (as in the state message), if there is one.
@@ -81,14 +113,22 @@ impl StatusCode {
             StatusCode::InputUnknownGroup => "input_unknown_group",
             StatusCode::InputStaleSequence => "input_stale_sequence",
             StatusCode::NoGroupSelected => "no_group_selected",
+            StatusCode::InputOutOfWorkspace => "input_out_of_workspace",
+            StatusCode::InputHandJump => "input_hand_jump",
+            StatusCode::NotOwner => "not_owner",
+            StatusCode::ReclutchRequired => "reclutch_required",
             StatusCode::HaltJointLimit => "halt_joint_limit",
             StatusCode::HaltSingularity => "halt_singularity",
             StatusCode::JointLimitActive => "joint_limit_active",
             StatusCode::SingularityDamped => "singularity_damped",
+            StatusCode::CartesianSpeedLimited => "cartesian_speed_limited",
             StatusCode::MeasuredStateInvalid => "measured_state_invalid",
             StatusCode::InvalidPeriod => "invalid_period",
             StatusCode::Collision => "collision",
             StatusCode::BackendFault => "backend_fault",
+            StatusCode::Resynced => "resynced",
+            StatusCode::TrackingDeviation => "tracking_deviation",
+            StatusCode::LoopStalled => "loop_stalled",
         }
     }
 
@@ -105,14 +145,24 @@ impl StatusCode {
             StatusCode::InputUnknownGroup => "input refused: unknown joint group — holding",
             StatusCode::InputStaleSequence => "input refused: out of order — holding",
             StatusCode::NoGroupSelected => "select a joint group first",
+            StatusCode::InputOutOfWorkspace => {
+                "input refused: hand outside the workspace — holding"
+            }
+            StatusCode::InputHandJump => "input refused: hand jumped (tracking glitch) — holding",
+            StatusCode::NotOwner => "another operator has control — watching",
+            StatusCode::ReclutchRequired => "release the trigger and clutch again",
             StatusCode::HaltJointLimit => "stopped: joint at its limit",
             StatusCode::HaltSingularity => "stopped: singularity",
             StatusCode::JointLimitActive => "joint held at its limit",
             StatusCode::SingularityDamped => "near a singularity (damped)",
+            StatusCode::CartesianSpeedLimited => "moving at the speed limit",
             StatusCode::MeasuredStateInvalid => "robot state invalid — holding",
             StatusCode::InvalidPeriod => "bad control period — holding",
             StatusCode::Collision => "stopped: collision",
             StatusCode::BackendFault => "robot not answering — holding",
+            StatusCode::Resynced => "robot back — re-synced; clutch again",
+            StatusCode::TrackingDeviation => "arm off its command — re-synced; clutch again",
+            StatusCode::LoopStalled => "server stalled — re-synced; clutch again",
         }
     }
 
@@ -125,6 +175,9 @@ impl StatusCode {
                 | StatusCode::InputTriggerOutOfRange
                 | StatusCode::InputUnknownGroup
                 | StatusCode::InputStaleSequence
+                | StatusCode::InputOutOfWorkspace
+                | StatusCode::InputHandJump
+                | StatusCode::NotOwner
         )
     }
 }

@@ -47,11 +47,21 @@ impl Mode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Clutch {
     engaged: bool,
+    /// Set by [`Clutch::require_release`]: the trigger must fall to the release threshold before
+    /// it may engage again.
+    blocked: bool,
 }
 
 impl Clutch {
     /// Feeds a trigger value; returns whether the clutch is engaged.
     pub fn update(&mut self, trigger: f64, config: &ClutchConfig) -> bool {
+        if self.blocked {
+            if trigger <= config.release {
+                self.blocked = false;
+            }
+            self.engaged = false;
+            return false;
+        }
         if self.engaged {
             if trigger <= config.release {
                 self.engaged = false;
@@ -60,6 +70,18 @@ impl Clutch {
             self.engaged = true;
         }
         self.engaged
+    }
+
+    /// Releases the clutch and keeps it released until the trigger has been let go (a fresh
+    /// clutch is needed, e.g. after a re-sync).
+    pub fn require_release(&mut self) {
+        self.engaged = false;
+        self.blocked = true;
+    }
+
+    /// Whether the clutch waits for its trigger to be let go.
+    pub fn blocked(&self) -> bool {
+        self.blocked
     }
 
     /// Whether the clutch is engaged.
@@ -101,6 +123,18 @@ impl Switcher {
     /// re-engages — and re-anchors — on the next valid input.
     pub fn hold(&mut self) {
         self.mode = Mode::Hold;
+    }
+
+    /// Forces Hold and requires both triggers to be let go before either clutch engages again.
+    pub fn require_release(&mut self) {
+        self.mode = Mode::Hold;
+        self.right.require_release();
+        self.left.require_release();
+    }
+
+    /// Whether a clutch waits for its trigger to be let go.
+    pub fn awaiting_release(&self) -> bool {
+        self.right.blocked() || self.left.blocked()
     }
 
     /// The current mode.

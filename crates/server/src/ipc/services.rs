@@ -155,6 +155,27 @@ impl CycleSink for ServerPorts {
     }
 }
 
+type Factory<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+/// The two services of the external-robot seam, opened (or created) from either side.
+fn robot_services(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<(Factory<JointCommandMsg>, Factory<MeasuredStateMsg>), IpcError> {
+    let command = node
+        .service_builder(&name(&names.joint_command)?)
+        .publish_subscribe::<JointCommandMsg>()
+        .open_or_create()
+        .map_err(ipc("joint command service"))?;
+    let state = node
+        .service_builder(&name(&names.joint_state)?)
+        .publish_subscribe::<MeasuredStateMsg>()
+        .open_or_create()
+        .map_err(ipc("joint state service"))?;
+    Ok((command, state))
+}
+
 /// The server's side of the external robot: joint command out, measured state in.
 pub struct RobotLinkPorts {
     /// Joint commands.
@@ -166,23 +187,17 @@ pub struct RobotLinkPorts {
 impl RobotLinkPorts {
     /// Opens (or creates) the joint command and joint state services.
     pub fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Self, IpcError> {
-        let command = node
-            .service_builder(&name(&names.joint_command)?)
-            .publish_subscribe::<JointCommandMsg>()
-            .open_or_create()
-            .map_err(ipc("joint command service"))?
-            .publisher_builder()
-            .create()
-            .map_err(ipc("joint command publisher"))?;
-        let state = node
-            .service_builder(&name(&names.joint_state)?)
-            .publish_subscribe::<MeasuredStateMsg>()
-            .open_or_create()
-            .map_err(ipc("joint state service"))?
-            .subscriber_builder()
-            .create()
-            .map_err(ipc("joint state subscriber"))?;
-        Ok(RobotLinkPorts { command, state })
+        let (command, state) = robot_services(node, names)?;
+        Ok(RobotLinkPorts {
+            command: command
+                .publisher_builder()
+                .create()
+                .map_err(ipc("joint command publisher"))?,
+            state: state
+                .subscriber_builder()
+                .create()
+                .map_err(ipc("joint state subscriber"))?,
+        })
     }
 }
 
@@ -197,23 +212,17 @@ pub struct RobotPorts {
 impl RobotPorts {
     /// Opens (or creates) the joint command and joint state services.
     pub fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Self, IpcError> {
-        let command = node
-            .service_builder(&name(&names.joint_command)?)
-            .publish_subscribe::<JointCommandMsg>()
-            .open_or_create()
-            .map_err(ipc("joint command service"))?
-            .subscriber_builder()
-            .create()
-            .map_err(ipc("joint command subscriber"))?;
-        let state = node
-            .service_builder(&name(&names.joint_state)?)
-            .publish_subscribe::<MeasuredStateMsg>()
-            .open_or_create()
-            .map_err(ipc("joint state service"))?
-            .publisher_builder()
-            .create()
-            .map_err(ipc("joint state publisher"))?;
-        Ok(RobotPorts { command, state })
+        let (command, state) = robot_services(node, names)?;
+        Ok(RobotPorts {
+            command: command
+                .subscriber_builder()
+                .create()
+                .map_err(ipc("joint command subscriber"))?,
+            state: state
+                .publisher_builder()
+                .create()
+                .map_err(ipc("joint state publisher"))?,
+        })
     }
 }
 

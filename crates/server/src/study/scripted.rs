@@ -113,11 +113,9 @@ pub fn run_trial(
             Phase::Follow => (1.0, 0.0, None, identity),
             Phase::Adjust { since, direction } => {
                 // Engage first with the hand level, then turn it (the twist counts from engaging).
-                let angle = if t - since > 0.02 {
-                    direction * script.twist
-                } else {
-                    0.0
-                };
+                // A hand turns in about 0.2 s, it does not jump.
+                let ramp = ((t - since - 0.02) / 0.2).clamp(0.0, 1.0);
+                let angle = direction * script.twist * ramp;
                 let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), angle);
                 (0.0, 1.0, Some(0), [q.i, q.j, q.k, q.w])
             }
