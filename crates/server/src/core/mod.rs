@@ -433,12 +433,10 @@ impl Teleop {
                 let checked = inp
                     .validate(self.groups.len(), self.config.input.quaternion_tolerance)
                     .and_then(|()| inp.check_workspace(&self.config.input))
-                    .and_then(|()| {
-                        if jump {
-                            Err(StatusCode::InputHandJump)
-                        } else {
-                            Ok(())
-                        }
+                    .and(if jump {
+                        Err(StatusCode::InputHandJump)
+                    } else {
+                        Ok(())
                     });
                 match checked {
                     Ok(()) => {
