@@ -23,7 +23,7 @@ fn payload(seq: u64) -> OperatorInputMsg {
         right: HandMsg::ABSENT,
         left: HandMsg::ABSENT,
         group: -1,
-        reserved: 0,
+        flags: 0,
     }
 }
 

@@ -35,15 +35,15 @@ fn step(c: &mut Criterion) {
                     q[i] = Q0[i] + 0.2 * ((k as f64) * 1e-3 + i as f64).sin();
                 }
                 sim.command(black_box(&q)).unwrap();
-                sim.advance().unwrap()
+                sim.advance(0.001).unwrap()
             })
         });
     }
-    let mut kin = KinematicBackend::new(&chain, &Q0, 0.001);
+    let mut kin = KinematicBackend::new(&chain, &Q0);
     g.bench_function("baseline_kinematic_backend", |b| {
         b.iter(|| {
             kin.command(black_box(&JointVector::zeros())).unwrap();
-            kin.advance().unwrap()
+            kin.advance(0.001).unwrap()
         })
     });
     g.finish();

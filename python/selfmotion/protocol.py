@@ -58,7 +58,7 @@ class OperatorInputMsg(ctypes.Structure):
         ("right", HandMsg),
         ("left", HandMsg),
         ("group", ctypes.c_int32),
-        ("reserved", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -95,6 +95,11 @@ class RobotStateMsg(ctypes.Structure):
         ("overruns", ctypes.c_uint64),
         ("inputs_received", ctypes.c_uint32),
         ("clients_seen", ctypes.c_uint32),
+        ("owner", ctypes.c_uint64),
+        ("has_owner", ctypes.c_uint32),
+        ("refused_inputs", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("fault", ctypes.c_uint32),
     ]
 
     @staticmethod

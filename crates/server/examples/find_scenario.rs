@@ -64,7 +64,7 @@ fn main() {
         let cycle = || {
             Cycle::new(
                 Teleop::new(chain.clone(), TeleopConfig::default()).unwrap(),
-                Box::new(KinematicBackend::new(&chain, &scenario.q_start(), 0.001)),
+                Box::new(KinematicBackend::new(&chain, &scenario.q_start())),
             )
         };
         let ee = run_trial(

@@ -185,6 +185,9 @@ pub struct LoopConfig {
     pub max_inputs_per_cycle: usize,
     /// An external robot silent for longer than this (s) holds the loop.
     pub external_timeout: f64,
+    /// More missed periods than this in one gap (the process was stopped or starved) hold the
+    /// arm, drop the clutch and re-sync to the measured state (default 5).
+    pub max_missed_periods: u64,
 }
 
 impl Default for LoopConfig {
@@ -197,6 +200,7 @@ impl Default for LoopConfig {
             lock_memory: true,
             max_inputs_per_cycle: 64,
             external_timeout: 0.1,
+            max_missed_periods: 5,
         }
     }
 }

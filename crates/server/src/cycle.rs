@@ -8,14 +8,21 @@
 //! real-time path (the iceoryx2 publishers, the recorder's lock-free ring) must not either.
 //!
 //! Steps of [`Cycle::run`]:
-//! 1. the input (newest of the cycle, if any) is handed to the sink (`/input` is recorded as
-//!    received) and to the core; a new client forgets the old client's sequence;
-//! 2. [`Teleop::step`] validates it and computes the joint command;
-//! 3. the robot backend takes the command and advances; a failure flags the measured state
-//!    (`backend_fault`), so the next step holds;
-//! 4. the state and feedback messages are built and handed to the sink.
+//! 1. timing: a [`Tick`] from the [`Pacer`] gives the cycle's `dt` (the wall-clock time since the
+//!    last cycle, never more than the nominal period: a late cycle runs once, and no command
+//!    steps further than one period's worth); a stall of more than `max_missed` periods
+//!    re-syncs the core to the robot and needs a fresh clutch;
+//! 2. inputs: every input received is handed to the sink (`/input` records them as received);
+//!    [`Ownership`] picks the owner's newest (others are refused and counted); a change of
+//!    client forgets the old client's sequence, a change of owner drops the clutch;
+//! 3. [`Teleop::step`] validates the input, runs the controllers and shapes the command;
+//! 4. the robot backend takes the command and advances; a failure flags the measured state
+//!    (`backend_fault`), so the next step holds and re-syncs when the robot is back;
+//! 5. the state and feedback messages are built and handed to the sink.
 
 use crate::core::input::OperatorInput;
+use crate::core::ownership::{Admission, Ownership};
+use crate::core::status::StatusCode;
 use crate::core::{MeasuredState, Teleop, TeleopOutput};
 use crate::robot::{Backend, BackendError};
 use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
@@ -37,6 +44,114 @@ pub struct CycleStats {
     pub inputs_received: u32,
     /// Distinct clients seen.
     pub clients_seen: u32,
+    /// The client owning control (set by [`Cycle::run`]).
+    pub owner: Option<u64>,
+    /// Inputs refused this cycle because another client owns control (set by [`Cycle::run`]).
+    pub refused_inputs: u32,
+    /// Whether writing the recording has failed.
+    pub recording_failed: bool,
+    /// The backend's fault code this cycle, 0 for none (set by [`Cycle::run`]).
+    pub fault: u32,
+}
+
+/// The timing of one cycle, from a [`Pacer`] (or made up by an offline caller).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tick {
+    /// When the cycle started, s (wall clock since the start, or simulated time).
+    pub now: f64,
+    /// The cycle's period: the time since the previous cycle, at most the nominal period, s.
+    pub dt: f64,
+    /// Whole periods missed since the previous cycle (0 when on time).
+    pub missed: u64,
+    /// More periods were missed than allowed: the core re-syncs and needs a fresh clutch.
+    pub stalled: bool,
+}
+
+impl Tick {
+    /// An on-time cycle at `now` of `dt` seconds (offline runs).
+    pub fn on_time(now: f64, dt: f64) -> Self {
+        Tick {
+            now,
+            dt,
+            missed: 0,
+            stalled: false,
+        }
+    }
+}
+
+/// Wall-clock pacing on absolute deadlines that never catches up: a late cycle runs once, with
+/// the real elapsed time bounded by the nominal period, and the next deadline is a period after
+/// it. Pure: it is fed the clock's readings, so tests can make the clock jump.
+///
+/// ```
+/// use selfmotion_server::Pacer;
+/// let mut pacer = Pacer::new(0.001, 5);
+/// let first = pacer.tick(0.0);
+/// assert_eq!(first.dt, 0.001);
+/// assert!((pacer.deadline() - 0.001).abs() < 1e-12);
+/// let late = pacer.tick(0.0035); // 2.5 periods late
+/// assert_eq!((late.dt, late.missed, late.stalled), (0.001, 2, false));
+/// let stalled = pacer.tick(2.0); // the process was stopped for 2 s
+/// assert!(stalled.stalled && stalled.dt == 0.001);
+/// assert!((pacer.deadline() - 2.001).abs() < 1e-12, "no catch-up burst");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pacer {
+    period: f64,
+    max_missed: u64,
+    last: Option<f64>,
+    deadline: f64,
+}
+
+impl Pacer {
+    /// Pacing at `period` seconds; more than `max_missed` missed periods is a stall.
+    pub fn new(period: f64, max_missed: u64) -> Self {
+        Pacer {
+            period,
+            max_missed,
+            last: None,
+            deadline: 0.0,
+        }
+    }
+
+    /// The nominal period, s.
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// When the next cycle is due, on the clock [`Pacer::tick`] is fed.
+    pub fn deadline(&self) -> f64 {
+        self.deadline
+    }
+
+    /// A cycle starts at `now`.
+    pub fn tick(&mut self, now: f64) -> Tick {
+        let elapsed = match self.last {
+            Some(last) => now - last,
+            None => self.period,
+        };
+        self.last = Some(now);
+        let missed = if elapsed.is_finite() && elapsed > self.period {
+            ((elapsed - self.period) / self.period + 1e-9).floor() as u64
+        } else {
+            0
+        };
+        // On the grid while less than a period late; a period after now otherwise (no catch-up).
+        self.deadline += self.period;
+        if self.deadline < now || !self.deadline.is_finite() {
+            self.deadline = now + self.period;
+        }
+        Tick {
+            now,
+            dt: if elapsed.is_finite() {
+                elapsed.clamp(self.period * 1e-3, self.period)
+            } else {
+                self.period
+            },
+            missed,
+            stalled: missed > self.max_missed,
+        }
+    }
 }
 
 impl CycleStats {
@@ -130,6 +245,7 @@ pub struct Cycle {
     measured: MeasuredState,
     cycle: u64,
     client: Option<u64>,
+    ownership: Ownership,
     report: CycleReport,
 }
 
@@ -138,12 +254,14 @@ impl std::fmt::Debug for Cycle {
         f.debug_struct("Cycle")
             .field("cycle", &self.cycle)
             .field("dof", &self.backend.dof())
+            .field("owner", &self.ownership.owner())
             .finish()
     }
 }
 
 impl Cycle {
-    /// A cycle of `teleop` driving `backend`, starting from the backend's current state.
+    /// A cycle of `teleop` driving `backend`, starting from the backend's current state. The
+    /// control lease lasts the core's input timeout.
     pub fn new(teleop: Teleop, backend: Box<dyn Backend>) -> Self {
         let measured = backend.state();
         let dof = teleop.chain().dof();
@@ -156,12 +274,14 @@ impl Cycle {
             measured,
             backend_error: None,
         };
+        let lease = teleop.config().input.timeout;
         Cycle {
             teleop,
             backend,
             measured,
             cycle: 0,
             client: None,
+            ownership: Ownership::new(lease),
             report,
         }
     }
@@ -181,6 +301,11 @@ impl Cycle {
         &self.measured
     }
 
+    /// The client owning control, if any.
+    pub fn owner(&self) -> Option<u64> {
+        self.ownership.owner()
+    }
+
     /// Cycles run.
     pub fn cycles(&self) -> u64 {
         self.cycle
@@ -198,42 +323,80 @@ impl Cycle {
         self.restart();
     }
 
-    /// Forgets the command, the clutch and the client; the next cycle starts again from the
-    /// robot's measured state.
+    /// Forgets the command, the clutch, the client and the lease; the next cycle starts again
+    /// from the robot's measured state.
     pub fn restart(&mut self) {
         self.teleop.reset();
         self.client = None;
+        self.ownership = Ownership::new(self.teleop.config().input.timeout);
         self.measured = self.backend.state();
     }
 
-    /// Runs one cycle of `dt` seconds on `input` (the newest operator input received since the
-    /// last cycle, if any) and hands the result to `sink`. `stats` carries the caller's timing
-    /// and input counts; the cycle counter is set here.
+    /// Runs one cycle timed by `tick` on `inputs` (every operator input received since the last
+    /// cycle, oldest first) and hands the result to `sink`. `stats` carries the caller's loop
+    /// figures; the cycle counter, time, owner and refusals are set here.
     pub fn run(
         &mut self,
-        input: Option<&OperatorInputMsg>,
-        dt: f64,
+        inputs: &[OperatorInputMsg],
+        tick: Tick,
         stats: CycleStats,
         sink: &mut impl CycleSink,
     ) -> &CycleReport {
         self.cycle += 1;
-        let stats = CycleStats {
+        let mut stats = CycleStats {
             cycle: self.cycle,
+            t: tick.now,
             ..stats
         };
-        let input: Option<OperatorInput> = input.map(|m| {
-            sink.input(stats.t, m);
+        if tick.stalled {
+            self.teleop.request_resync(StatusCode::LoopStalled);
+        }
+        if self.ownership.expire(tick.now) {
+            self.teleop.forget_sequence();
+        }
+        // The owner's newest input (or, with no owner, the first claimant's), others refused.
+        let mut chosen: Option<&OperatorInputMsg> = None;
+        let mut refused = 0u32;
+        for m in inputs {
+            sink.input(tick.now, m);
+            if m.releases() {
+                if self.ownership.release(m.client_id) {
+                    self.teleop.forget_sequence();
+                    self.teleop.require_reclutch();
+                }
+                continue;
+            }
+            let admitted = match self.ownership.check(m.client_id) {
+                Admission::Refused => false,
+                Admission::Owner => true,
+                Admission::Claim { .. } => chosen.is_none_or(|c| c.client_id == m.client_id),
+            };
+            if admitted {
+                chosen = Some(m);
+            } else {
+                refused += 1;
+            }
+        }
+        if let Some(m) = chosen {
+            if let Admission::Claim { changed: true } = self.ownership.check(m.client_id) {
+                self.teleop.require_reclutch();
+            }
             if self.client != Some(m.client_id) {
                 self.client = Some(m.client_id);
                 self.teleop.forget_sequence();
             }
-            m.to_input()
-        });
-        let output = self.teleop.step(input.as_ref(), &self.measured, dt);
+        }
+        let input: Option<OperatorInput> = chosen.map(OperatorInputMsg::to_input);
+        let output = self.teleop.step(input.as_ref(), &self.measured, tick.dt);
+        if let Some(m) = chosen {
+            if output.input_seq == Some(m.seq) {
+                self.ownership.accepted(m.client_id, tick.now);
+            }
+        }
         let advanced = self
             .backend
             .command(&output.q_cmd)
-            .and_then(|_| self.backend.advance());
+            .and_then(|_| self.backend.advance(tick.dt));
         let backend_error = match advanced {
             Ok(state) => {
                 self.measured = state;
@@ -247,6 +410,9 @@ impl Cycle {
                 Some(e)
             }
         };
+        stats.owner = self.ownership.owner();
+        stats.refused_inputs = refused;
+        stats.fault = backend_error.as_ref().map_or(0, BackendError::code);
         let dof = self.teleop.chain().dof();
         self.report.state = RobotStateMsg::new(&output, &self.measured, dof, &stats);
         self.report.feedback = FeedbackMsg::new(&output, &stats);

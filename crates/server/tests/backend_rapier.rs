@@ -28,7 +28,7 @@ fn starts_at_q0_and_simulated_flange_matches_fk_of_simulated_joints() {
         q[0] += 0.3 * (k as f64 * 0.004).sin();
         q[3] += 0.2 * (k as f64 * 0.004).sin();
         sim.command(&joint_vector(&q)).unwrap();
-        sim.advance().unwrap();
+        sim.advance(0.001).unwrap();
     }
     let state = sim.state();
     let fk = chain.flange_pose(&state.q.as_slice()[..7]).unwrap();
@@ -48,12 +48,12 @@ fn holds_a_pose_and_follows_a_ramp_under_gravity_within_2_mrad() {
     // Hold: settle 0.5 s, then every joint within 2 mrad.
     for _ in 0..500 {
         sim.command(&joint_vector(&Q0)).unwrap();
-        sim.advance().unwrap();
+        sim.advance(0.001).unwrap();
     }
     let mut worst_hold: f64 = 0.0;
     for _ in 0..500 {
         sim.command(&joint_vector(&Q0)).unwrap();
-        let s = sim.advance().unwrap();
+        let s = sim.advance(0.001).unwrap();
         for i in 0..7 {
             worst_hold = worst_hold.max((s.q[i] - Q0[i]).abs());
         }
@@ -65,7 +65,7 @@ fn holds_a_pose_and_follows_a_ramp_under_gravity_within_2_mrad() {
         let t = k as f64 * 0.001;
         let q: Vec<f64> = (0..7).map(|i| Q0[i] + sign[i] * 0.5 * t).collect();
         sim.command(&joint_vector(&q)).unwrap();
-        let s = sim.advance().unwrap();
+        let s = sim.advance(0.001).unwrap();
         if t > 0.2 {
             for i in 0..7 {
                 worst_ramp = worst_ramp.max((s.q[i] - q[i]).abs());
@@ -86,7 +86,7 @@ fn commanding_beyond_a_limit_never_drives_a_joint_past_it() {
     q[5] = 3.0; // A6 beyond +120°
     for _ in 0..3000 {
         sim.command(&joint_vector(&q)).unwrap();
-        let s = sim.advance().unwrap();
+        let s = sim.advance(0.001).unwrap();
         for i in 0..7 {
             let l = chain.joints()[i].limits;
             assert!(
@@ -110,7 +110,7 @@ fn same_command_sequence_gives_identical_states() {
             let mut q = Q0;
             q[1] += 0.001 * k as f64;
             sim.command(&joint_vector(&q)).unwrap();
-            out.push(sim.advance().unwrap());
+            out.push(sim.advance(0.001).unwrap());
         }
         out
     };
@@ -133,7 +133,7 @@ fn flange_into_the_floor_reports_contact() {
         let a = (k as f64 / 3000.0).min(1.0);
         let q: Vec<f64> = (0..7).map(|i| Q0[i] + a * (target[i] - Q0[i])).collect();
         sim.command(&joint_vector(&q)).unwrap();
-        if sim.advance().unwrap().collision {
+        if sim.advance(0.001).unwrap().collision {
             touched = sim.contact().map(|(a, b)| (a.to_owned(), b.to_owned()));
             break;
         }

@@ -162,7 +162,7 @@ fn msg(seq: u64, right: HandMsg) -> OperatorInputMsg {
         right,
         left: HandMsg::ABSENT,
         group: -1,
-        reserved: 0,
+        flags: 0,
     }
 }
 
@@ -505,7 +505,19 @@ fn external_backend_drives_a_robot_in_another_process_and_holds_when_it_dies() {
     let deadline = Instant::now() + Duration::from_secs(20);
     while Instant::now() < deadline {
         seq += 1;
-        client.send(msg(seq, hand(0.3 - (seq as f64 * 1e-4).min(0.05), 1.0)));
+        // Clutch once the robot is connected and the server is ready for a fresh clutch.
+        let ready = seen.is_some_and(|s: RobotStateMsg| {
+            ![
+                StatusCode::BackendFault,
+                StatusCode::Resynced,
+                StatusCode::ReclutchRequired,
+                StatusCode::NoInput,
+            ]
+            .map(|c| c as u32)
+            .contains(&s.status)
+        });
+        let trigger = if ready { 1.0 } else { 0.0 };
+        client.send(msg(seq, hand(0.3 - (seq as f64 * 1e-4).min(0.05), trigger)));
         std::thread::sleep(Duration::from_millis(1));
         let states = client.drain();
         seen = states.last().copied().or(seen);

@@ -22,7 +22,7 @@ pub fn simulated_backend(
             config.period(),
             &config.simulation,
         )?)),
-        BackendKind::Kinematic => Some(Box::new(KinematicBackend::new(chain, q0, config.period()))),
+        BackendKind::Kinematic => Some(Box::new(KinematicBackend::new(chain, q0))),
         BackendKind::External => None,
     })
 }

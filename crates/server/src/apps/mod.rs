@@ -10,3 +10,4 @@ pub mod probe;
 pub mod robot_sim;
 pub mod serve;
 pub mod session;
+pub mod signals;

@@ -27,6 +27,15 @@ pub enum ProbeError {
     /// iceoryx2 failed.
     #[error("iceoryx2: {0}")]
     Ipc(String),
+    /// The server refused the probe's inputs (another client owns control, or the inputs were
+    /// invalid); the report says what was seen.
+    #[error("the server refused the probe's inputs: status `{status}` ({report})")]
+    Refused {
+        /// The status the server reported last (`not_owner`, `input_stale_sequence`, …).
+        status: &'static str,
+        /// What the probe saw.
+        report: Box<ProbeReport>,
+    },
 }
 
 /// What the probe saw.
@@ -44,6 +53,8 @@ pub struct ProbeReport {
     pub last_status: u32,
     /// Server overruns at the end.
     pub overruns: u64,
+    /// Whether the probe owned control at the end.
+    pub owned: bool,
 }
 
 impl std::fmt::Display for ProbeReport {
@@ -92,15 +103,18 @@ pub fn probe(
         last_mode: 0,
         last_status: 0,
         overruns: 0,
+        owned: false,
     };
     let mut next = start;
     while start.elapsed().as_secs_f64() < seconds {
         report.sent += 1;
         let phase = report.sent as f64 / rate;
+        // A fresh clutch: the trigger is let go for the first 50 ms, then pressed.
+        let pressed = start.elapsed() >= Duration::from_millis(50);
         let right = HandMsg {
             position: [0.3 + 0.02 * phase.cos(), 0.02 * phase.sin(), 1.0],
             orientation: [0.0, 0.0, 0.0, 1.0],
-            trigger: 1.0,
+            trigger: if pressed { 1.0 } else { 0.0 },
             grip: 0.0,
             buttons: 0,
             tracked: 1,
@@ -112,7 +126,7 @@ pub fn probe(
             right,
             left: HandMsg::ABSENT,
             group: -1,
-            reserved: 0,
+            flags: 0,
         };
         client
             .send_message(msg)
@@ -123,7 +137,9 @@ pub fn probe(
             report.last_mode = s.mode;
             report.last_status = s.status;
             report.overruns = s.overruns;
-            if s.input_seq > report.acknowledged {
+            // Only a state of a cycle this client owns acknowledges its inputs.
+            report.owned = s.has_owner != 0 && s.owner == client_id;
+            if report.owned && s.input_seq > report.acknowledged && s.input_seq <= report.sent {
                 let now = Instant::now();
                 for (_, t) in sent_at
                     .iter()
@@ -145,8 +161,23 @@ pub fn probe(
         latencies
             .get(((latencies.len().max(1) - 1) as f64 * p) as usize)
             .copied()
-            .unwrap_or(f64::NAN)
+            .unwrap_or(0.0)
     };
     report.latency = (pick(0.5), pick(0.99));
+    let status = crate::core::status::StatusCode::from_code(report.last_status);
+    let refused = !report.owned
+        || report.acknowledged == 0
+        || status.is_none_or(crate::core::status::StatusCode::is_refusal);
+    if refused {
+        let status = match status {
+            _ if !report.owned => "not_owner",
+            Some(code) => code.as_str(),
+            None => "unknown",
+        };
+        return Err(ProbeError::Refused {
+            status,
+            report: Box::new(report),
+        });
+    }
     Ok(report)
 }

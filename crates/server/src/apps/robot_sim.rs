@@ -6,12 +6,14 @@ use std::time::{Duration, Instant};
 
 use super::build::simulated_backend;
 use super::serve::ServeError;
+use super::signals::ignore_stray_signals;
 use crate::config::ServerConfig;
 use crate::core::config::ConfigError;
-use crate::ipc::services::{RobotPorts, open_node};
+use crate::ipc::services::{RobotPorts, open_node, wait_until};
 use crate::wire::{MAX_JOINTS, MeasuredStateMsg};
 
-/// Runs the simulated robot until SIGINT/SIGTERM or `max_duration`; returns the periods run.
+/// Runs the simulated robot until SIGINT/SIGTERM or `max_duration` (other signals are
+/// ignored); returns the periods run.
 /// `config.backend` picks the simulation (`external` is refused: this *is* the external robot).
 pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Result<u64, ServeError> {
     let chain = config.chain()?;
@@ -23,6 +25,7 @@ pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Resul
         })
     })?;
     let node = open_node()?;
+    ignore_stray_signals();
     let ports = RobotPorts::open(&node, &config.services)?;
     let period = Duration::from_secs_f64(config.period());
     let start = Instant::now();
@@ -30,8 +33,11 @@ pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Resul
     let mut periods = 0;
     loop {
         deadline += period;
-        let wait = deadline.saturating_duration_since(Instant::now());
-        if node.wait(wait).is_err() || max_duration.is_some_and(|d| start.elapsed() >= d) {
+        if deadline < Instant::now() {
+            // Late (the process was stopped): carry on from now, do not catch up.
+            deadline = Instant::now();
+        }
+        if !wait_until(&node, deadline) || max_duration.is_some_and(|d| start.elapsed() >= d) {
             return Ok(periods);
         }
         let mut newest = None;
@@ -45,7 +51,7 @@ pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Resul
             // A bad command is ignored (the robot keeps its last target), as a driver would.
             let _ = robot.command(&q);
         }
-        let s = robot.advance()?;
+        let s = robot.advance(config.period())?;
         let mut msg = MeasuredStateMsg {
             t: s.t,
             dof: robot.dof() as u32,

@@ -28,7 +28,7 @@ use crate::config::ServerConfig;
 use crate::core::Teleop;
 use crate::core::config::ConfigError;
 use crate::core::input::{Hand, OperatorInput};
-use crate::cycle::{Cycle, CycleStats};
+use crate::cycle::{Cycle, CycleStats, Tick};
 use crate::record::{Offline, Recorder, RecorderError, RecordingSummary};
 use crate::robot::BackendError;
 use crate::wire::{FeedbackMsg, OperatorInputMsg, State, StateError};
@@ -252,12 +252,17 @@ impl Session {
             let report = match self.recorder.as_mut() {
                 // Offline and faster than real time: wait for the writer rather than drop.
                 Some(r) => self.cycle.run(
-                    Some(&msg),
-                    self.dt,
+                    std::slice::from_ref(&msg),
+                    Tick::on_time(t, self.dt),
                     stats,
                     &mut Offline::new(r, self.record_every),
                 ),
-                None => self.cycle.run(Some(&msg), self.dt, stats, &mut ()),
+                None => self.cycle.run(
+                    std::slice::from_ref(&msg),
+                    Tick::on_time(t, self.dt),
+                    stats,
+                    &mut (),
+                ),
             };
             if let Some(e) = &report.backend_error {
                 return Err(e.clone().into());

@@ -4,6 +4,7 @@
 use std::sync::atomic::{AtomicBool, AtomicU64};
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use super::messages::PageInput;
 
@@ -15,13 +16,29 @@ pub(super) enum RelayInput {
     Released,
 }
 
+/// The controlling page and when its last input came.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Controller {
+    pub id: u64,
+    pub last_input: Instant,
+}
+
 /// Shared between connection threads and the relay (never touched by the control loop).
 pub(super) struct Hub {
-    pub controller: Mutex<Option<u64>>,
+    pub controller: Mutex<Option<Controller>>,
+    /// A controller silent for longer than this loses control to a page that asks for it.
+    pub lease: Duration,
     pub watchers: Mutex<Vec<(u64, Sender<Outbound>)>>,
     pub input: Mutex<Sender<RelayInput>>,
     pub next_id: AtomicU64,
     pub server_up: AtomicBool,
+}
+
+impl Hub {
+    /// The controlling page's id.
+    pub fn controller_id(&self) -> Option<u64> {
+        self.controller.lock().expect("hub lock").map(|c| c.id)
+    }
 }
 
 /// A message for one connection: the state message for watchers, and the one with `ack` for the

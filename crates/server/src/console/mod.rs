@@ -8,6 +8,8 @@
 //! - One page holds control at a time (the first to ask); others watch. A dropped or released
 //!   controller sends one input with both hands released, so the arm holds at once (the server's
 //!   input timeout would hold it anyway).
+//! - A controller silent for longer than the input timeout (`teleop.input.timeout`) loses
+//!   control to another page that asks for it (the arm's clutch drops on the change).
 //! - Browser hiccups shorter than [`KEEPALIVE_FOR`] are bridged by repeating the controller's
 //!   newest input; a page silent for longer lets the server's input timeout hold the arm.
 //! - Malformed, oversized, binary or out-of-order messages are answered with an error message and
@@ -167,6 +169,7 @@ impl Console {
         let (input_tx, input_rx) = channel();
         let hub = Arc::new(Hub {
             controller: Mutex::new(None),
+            lease: Duration::from_secs_f64(config.teleop.input.timeout),
             watchers: Mutex::new(Vec::new()),
             input: Mutex::new(input_tx),
             next_id: AtomicU64::new(1),

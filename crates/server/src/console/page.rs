@@ -4,7 +4,7 @@
 use std::net::TcpStream;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, channel};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde_json::json;
 use tungstenite::handshake::server::{ErrorResponse, Request, Response};
@@ -12,7 +12,7 @@ use tungstenite::protocol::WebSocketConfig;
 use tungstenite::{Message, WebSocket};
 
 use super::http;
-use super::hub::{Hub, Outbound, RelayInput};
+use super::hub::{Controller, Hub, Outbound, RelayInput};
 use super::messages::{self, MessageError, PageMessage, Role};
 
 fn reject(status: u16, reason: &str) -> ErrorResponse {
@@ -98,7 +98,7 @@ struct PageSession {
 
 impl PageSession {
     fn is_controller(&self, hub: &Hub) -> bool {
-        *hub.controller.lock().expect("hub lock") == Some(self.id)
+        hub.controller_id() == Some(self.id)
     }
 
     fn run(&mut self, ws: &mut WebSocket<TcpStream>, hub: &Hub, rx: &Receiver<Outbound>) {
@@ -158,16 +158,28 @@ impl PageSession {
         match message {
             PageMessage::Hello(Role::Control) => {
                 let mut c = hub.controller.lock().expect("hub lock");
+                let granted = json!({ "type": "control", "role": "control" }).to_string();
                 match *c {
-                    None => {
-                        *c = Some(self.id);
+                    Some(ctrl) if ctrl.id == self.id => Some(granted),
+                    Some(ctrl) if ctrl.last_input.elapsed() <= hub.lease => {
+                        Some(MessageError::ControlTaken.to_json())
+                    }
+                    previous => {
+                        if previous.is_some() {
+                            // A silent controller loses control: the arm holds (the clutch drops).
+                            let _ = hub
+                                .input
+                                .lock()
+                                .expect("hub lock")
+                                .send(RelayInput::Released);
+                        }
+                        *c = Some(Controller {
+                            id: self.id,
+                            last_input: Instant::now(),
+                        });
                         self.last_seq = 0;
-                        Some(json!({ "type": "control", "role": "control" }).to_string())
+                        Some(granted)
                     }
-                    Some(id) if id == self.id => {
-                        Some(json!({ "type": "control", "role": "control" }).to_string())
-                    }
-                    Some(_) => Some(MessageError::ControlTaken.to_json()),
                 }
             }
             PageMessage::Hello(Role::Watch) | PageMessage::Release => {
@@ -189,6 +201,11 @@ impl PageSession {
                     );
                 }
                 self.last_seq = input.seq;
+                if let Some(c) = hub.controller.lock().expect("hub lock").as_mut() {
+                    if c.id == self.id {
+                        c.last_input = Instant::now();
+                    }
+                }
                 let _ = hub
                     .input
                     .lock()
@@ -201,7 +218,7 @@ impl PageSession {
 
     fn release(&mut self, hub: &Hub) {
         let mut c = hub.controller.lock().expect("hub lock");
-        if *c == Some(self.id) {
+        if c.is_some_and(|c| c.id == self.id) {
             *c = None;
             let _ = hub
                 .input

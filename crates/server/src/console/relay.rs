@@ -115,7 +115,7 @@ pub(super) fn relay(
         last_sent = Instant::now();
         let haptic = c.take_haptic();
         let feedback = c.latest_feedback().copied();
-        let controller = *hub.controller.lock().expect("hub lock");
+        let controller = hub.controller_id();
         let plain = Arc::new(messages::state_message(
             &state,
             feedback.as_ref(),

@@ -14,6 +14,7 @@ pub mod limits;
 mod measured;
 pub mod monitor;
 pub mod null_space;
+pub mod ownership;
 pub mod shaping;
 pub mod status;
 pub mod switcher;

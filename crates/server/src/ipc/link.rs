@@ -1,8 +1,7 @@
 //! The external robot over iceoryx2: the server's [`ExternalLink`].
 
-use crate::core::MeasuredState;
 use crate::robot::{ExternalLink, JointCommand};
-use crate::wire::{JointCommandMsg, MAX_JOINTS};
+use crate::wire::{JointCommandMsg, MAX_JOINTS, MeasuredStateMsg};
 
 use super::services::RobotLinkPorts;
 
@@ -22,9 +21,9 @@ impl ExternalLink for RobotLinkPorts {
         }
     }
 
-    fn receive(&mut self) -> Option<MeasuredState> {
+    fn receive(&mut self) -> Option<MeasuredStateMsg> {
         match self.state.receive() {
-            Ok(Some(sample)) => Some(sample.payload().to_measured()),
+            Ok(Some(sample)) => Some(*sample.payload()),
             _ => None,
         }
     }

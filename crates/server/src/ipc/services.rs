@@ -5,6 +5,7 @@
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -67,6 +68,25 @@ pub fn open_node() -> Result<Node<ipc::Service>, IpcError> {
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
         .map_err(ipc("node"))
+}
+
+/// Sleeps on `node` until `deadline`; returns `false` when SIGINT or SIGTERM asked the process
+/// to stop. Any other signal that interrupts the sleep is ignored and the sleep retried.
+pub fn wait_until(node: &Node<ipc::Service>, deadline: Instant) -> bool {
+    loop {
+        let wait = deadline.saturating_duration_since(Instant::now());
+        match node.wait(wait) {
+            Ok(()) => return true,
+            Err(NodeWaitFailure::TerminationRequest) => return false,
+            // A signal interrupted the sleep: SIGINT/SIGTERM show as a termination request on
+            // the next call; anything else (SIGCONT, SIGWINCH, …) is retried.
+            Err(_) => {
+                if Instant::now() >= deadline {
+                    return node.wait(Duration::ZERO).is_ok();
+                }
+            }
+        }
+    }
 }
 
 /// The server's ports: operator input in, state and feedback out, the event notifier.

@@ -11,7 +11,7 @@ pub mod writer;
 
 pub use reader::{ChannelTable, Log, LogError, read_log};
 pub use writer::{
-    FLUSH_INTERVAL, Record, Recorder, RecorderError, RecordingSummary, SESSION_METADATA,
+    FLUSH_INTERVAL, Failure, Record, Recorder, RecorderError, RecordingSummary, SESSION_METADATA,
 };
 
 use crate::cycle::{CycleReport, CycleSink};

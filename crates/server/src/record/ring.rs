@@ -20,7 +20,7 @@ pub struct Consumer<T> {
 }
 
 /// A ring with room for `capacity` records (at least 2).
-pub fn ring<T: Copy + Send>(capacity: usize) -> (Producer<T>, Consumer<T>) {
+pub fn ring<T: Send>(capacity: usize) -> (Producer<T>, Consumer<T>) {
     let (producer, consumer) = RingBuffer::new(capacity.max(2));
     let dropped = Arc::new(AtomicU64::new(0));
     (
@@ -35,7 +35,7 @@ pub fn ring<T: Copy + Send>(capacity: usize) -> (Producer<T>, Consumer<T>) {
     )
 }
 
-impl<T: Copy + Send> Producer<T> {
+impl<T: Send> Producer<T> {
     /// Appends a record; when the ring is full the record is dropped, counted, and returned.
     pub fn push(&mut self, value: T) -> Result<(), T> {
         self.push_quietly(value).inspect_err(|_| {
@@ -55,7 +55,7 @@ impl<T: Copy + Send> Producer<T> {
     }
 }
 
-impl<T: Copy + Send> Consumer<T> {
+impl<T: Send> Consumer<T> {
     /// The oldest record, if any.
     pub fn pop(&mut self) -> Option<T> {
         self.inner.pop().ok()

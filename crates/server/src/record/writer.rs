@@ -12,6 +12,8 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -104,6 +106,15 @@ impl std::fmt::Display for RecordingSummary {
 pub struct Recorder {
     producer: Producer<Record>,
     thread: JoinHandle<Result<RecordingSummary, RecorderError>>,
+    failure: Arc<Failure>,
+}
+
+/// A write error of the writer thread, visible to the loop without a lock.
+#[derive(Debug, Default)]
+pub struct Failure {
+    failed: AtomicBool,
+    /// The file and the cause; read outside the real-time path only.
+    message: Mutex<Option<String>>,
 }
 
 impl std::fmt::Debug for Recorder {
@@ -155,14 +166,34 @@ impl Recorder {
                 .map_err(mcap_err)?;
         }
         let (producer, mut consumer) = ring::<Record>(capacity);
+        let failure = Arc::new(Failure::default());
+        let shared = failure.clone();
         let thread = std::thread::Builder::new()
             .name("selfmotion-recorder".into())
             .spawn(move || {
-                writer.run(&mut consumer)?;
-                writer.finish(consumer.dropped())
+                let written = writer
+                    .run(&mut consumer)
+                    .and_then(|()| writer.finish(consumer.dropped()));
+                if let Err(e) = &written {
+                    *shared.message.lock().unwrap_or_else(|p| p.into_inner()) = Some(format!(
+                        "recording to {} failed: {e}",
+                        writer.summary.path.display()
+                    ));
+                    shared.failed.store(true, Ordering::Release);
+                    // Keep taking records so the loop never waits; they are lost (and counted).
+                    while !consumer.producer_gone() {
+                        while consumer.pop().is_some() {}
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                }
+                written
             })
             .map_err(|e| RecorderError::Mcap(e.to_string()))?;
-        Ok(Recorder { producer, thread })
+        Ok(Recorder {
+            producer,
+            thread,
+            failure,
+        })
     }
 
     /// Queues a record; never blocks. A full ring drops it (counted in the summary).
@@ -180,6 +211,22 @@ impl Recorder {
         }
     }
 
+    /// Whether writing has failed (lock-free: the loop may ask every cycle). Recording stops,
+    /// control goes on.
+    pub fn failed(&self) -> bool {
+        self.failure.failed.load(Ordering::Acquire)
+    }
+
+    /// The failure: the file and the cause (takes a lock: not for the real-time path).
+    pub fn failure(&self) -> Option<String> {
+        self.failure.message()
+    }
+
+    /// A handle on the failure for another thread (the status reporter).
+    pub fn failure_handle(&self) -> Arc<Failure> {
+        self.failure.clone()
+    }
+
     /// Records dropped so far.
     pub fn dropped(&self) -> u64 {
         self.producer.dropped()
@@ -189,6 +236,21 @@ impl Recorder {
     pub fn finish(self) -> Result<RecordingSummary, RecorderError> {
         drop(self.producer);
         self.thread.join().map_err(|_| RecorderError::ThreadDied)?
+    }
+}
+
+impl Failure {
+    /// Whether writing has failed.
+    pub fn failed(&self) -> bool {
+        self.failed.load(Ordering::Acquire)
+    }
+
+    /// The file and the cause, once writing has failed.
+    pub fn message(&self) -> Option<String> {
+        self.message
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
     }
 }
 
@@ -409,7 +471,7 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         ("right", hand.clone()),
         ("left", hand),
         ("group", integer.clone()),
-        ("reserved", integer.clone()),
+        ("flags", integer.clone()),
         ("received", number.clone()),
     ]);
     let mut state_props = vec![];
@@ -425,6 +487,11 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "overruns",
         "inputs_received",
         "clients_seen",
+        "owner",
+        "has_owner",
+        "refused_inputs",
+        "flags",
+        "fault",
     ] {
         state_props.push((k, integer.clone()));
     }

@@ -13,14 +13,13 @@ pub struct KinematicBackend {
     upper: JointVector,
     velocity: JointVector,
     dof: usize,
-    dt: f64,
     state: MeasuredState,
     target: JointVector,
 }
 
 impl KinematicBackend {
-    /// Joints of `chain` at `q0` (clamped into the limits), advancing by `dt` seconds.
-    pub fn new(chain: &Chain, q0: &[f64], dt: f64) -> Self {
+    /// Joints of `chain` at `q0` (clamped into the limits).
+    pub fn new(chain: &Chain, q0: &[f64]) -> Self {
         let dof = chain.dof();
         let (lower, upper) = (joint_vector(chain.lower()), joint_vector(chain.upper()));
         let mut state = MeasuredState::at_rest(q0);
@@ -32,7 +31,6 @@ impl KinematicBackend {
             upper,
             velocity: joint_vector(chain.velocity_limits()),
             dof,
-            dt,
             target: state.q,
             state,
         }
@@ -42,10 +40,6 @@ impl KinematicBackend {
 impl Backend for KinematicBackend {
     fn dof(&self) -> usize {
         self.dof
-    }
-
-    fn period(&self) -> f64 {
-        self.dt
     }
 
     fn state(&self) -> MeasuredState {
@@ -60,14 +54,17 @@ impl Backend for KinematicBackend {
         Ok(())
     }
 
-    fn advance(&mut self) -> Result<MeasuredState, BackendError> {
+    fn advance(&mut self, dt: f64) -> Result<MeasuredState, BackendError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Ok(self.state);
+        }
         for i in 0..self.dof {
-            let max = self.velocity[i] * self.dt;
+            let max = self.velocity[i] * dt;
             let step = (self.target[i] - self.state.q[i]).clamp(-max, max);
             self.state.q[i] += step;
-            self.state.qd[i] = step / self.dt;
+            self.state.qd[i] = step / dt;
         }
-        self.state.t += self.dt;
+        self.state.t += dt;
         Ok(self.state)
     }
 }

@@ -13,7 +13,7 @@ mod kinematic;
 #[cfg(feature = "sim")]
 mod rapier;
 
-pub use external::{ExternalBackend, ExternalLink, JointCommand};
+pub use external::{ExternalBackend, ExternalLink, JointCommand, STATE_LIMIT_MARGIN};
 pub use kinematic::KinematicBackend;
 #[cfg(feature = "sim")]
 pub use rapier::{LIMIT_MARGIN, RapierBackend};
@@ -39,12 +39,53 @@ pub enum BackendError {
         /// Seconds since the last state.
         elapsed: f64,
     },
-    /// An external state has the wrong number of joints or non-finite values.
+    /// An external robot keeps sending the same state (its clock does not advance).
+    #[error("the external robot's state has not advanced for {elapsed:.3} s")]
+    StateNotAdvancing {
+        /// Seconds since the last state that advanced.
+        elapsed: f64,
+    },
+    /// No state from the external robot yet (or none since it went silent).
+    #[error("the external robot is not connected")]
+    NotConnected,
+    /// An external state has non-finite values.
     #[error("invalid joint state from the external robot: {0}")]
     InvalidState(&'static str),
+    /// An external state has another number of joints than the model.
+    #[error("the external robot reports {got} joints, the model has {expected}")]
+    DofMismatch {
+        /// Joints of the model.
+        expected: usize,
+        /// Joints in the state.
+        got: usize,
+    },
+    /// An external state has a joint outside its limits (beyond the margin).
+    #[error("the external robot reports joint {joint} at {value:.4} rad, outside its limits")]
+    OutOfLimits {
+        /// 0-based joint.
+        joint: usize,
+        /// The position, rad.
+        value: f64,
+    },
     /// The robot model cannot be simulated (missing inertia, unsupported geometry, …).
     #[error("cannot build the simulation: {0}")]
     Model(String),
+}
+
+impl BackendError {
+    /// The fault's number in the state message's `fault` field (0 is no fault).
+    pub fn code(&self) -> u32 {
+        match self {
+            BackendError::NonFiniteCommand { .. } => 1,
+            BackendError::StateTimeout { .. } => 2,
+            BackendError::StateNotAdvancing { .. } => 3,
+            BackendError::NotConnected => 4,
+            BackendError::InvalidState(_) => 5,
+            BackendError::DofMismatch { .. } => 6,
+            BackendError::OutOfLimits { .. } => 7,
+            BackendError::Model(_) => 8,
+        }
+    }
 }
 
 /// A robot the control loop drives.
@@ -52,17 +93,14 @@ pub trait Backend {
     /// Number of joints.
     fn dof(&self) -> usize;
 
-    /// The period [`Backend::advance`] moves time by, seconds.
-    fn period(&self) -> f64;
-
     /// The latest measured state.
     fn state(&self) -> MeasuredState;
 
     /// Sets the joint position command (radians; clamped into the limits by the backend).
     fn command(&mut self, q: &JointVector) -> Result<(), BackendError>;
 
-    /// Advances one period and returns the new measured state.
-    fn advance(&mut self) -> Result<MeasuredState, BackendError>;
+    /// Advances `dt` seconds (one control cycle) and returns the new measured state.
+    fn advance(&mut self, dt: f64) -> Result<MeasuredState, BackendError>;
 }
 
 /// Checks a command for non-finite values in its first `dof` entries.

@@ -377,10 +377,6 @@ impl Backend for RapierBackend {
         self.dof
     }
 
-    fn period(&self) -> f64 {
-        self.dt
-    }
-
     fn state(&self) -> MeasuredState {
         self.state
     }
@@ -394,7 +390,9 @@ impl Backend for RapierBackend {
         Ok(())
     }
 
-    fn advance(&mut self) -> Result<MeasuredState, BackendError> {
+    /// Steps the physics by one simulation period (the period it was built with), whatever
+    /// `dt`: the cycle's `dt` never exceeds the nominal period.
+    fn advance(&mut self, _dt: f64) -> Result<MeasuredState, BackendError> {
         // Like a real robot's position interface, the motor target moves towards the command at
         // no more than the joint's velocity limit, braking at `braking` so it arrives without
         // overshoot (a jump in the command is not a jump of the arm); its rate is the motors'

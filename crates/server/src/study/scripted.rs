@@ -7,7 +7,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use super::scenario::Scenario;
 use crate::core::input::{Hand, OperatorInput};
 use crate::core::status::StatusCode;
-use crate::cycle::{Cycle, CycleSink, CycleStats};
+use crate::cycle::{Cycle, CycleSink, CycleStats, Tick};
 use crate::wire::OperatorInputMsg;
 
 /// What the scripted operator does when the arm stalls.
@@ -134,7 +134,12 @@ pub fn run_trial(
         let server_time = (cycle.cycles() + 1) as f64 * dt;
         let msg = OperatorInputMsg::from_input(&input, 0);
         let out = cycle
-            .run(Some(&msg), dt, CycleStats::offline(server_time), sink)
+            .run(
+                std::slice::from_ref(&msg),
+                Tick::on_time(server_time, dt),
+                CycleStats::offline(server_time),
+                sink,
+            )
             .output;
         let p = out.flange.translation.vector;
         result.path.push(p);

@@ -60,7 +60,7 @@ pub fn layouts() -> Vec<MessageLayout> {
         layout!(
             OperatorInputMsg,
             "selfmotion::OperatorInput",
-            [seq, timestamp, client_id, right, left, group, reserved]
+            [seq, timestamp, client_id, right, left, group, flags]
         ),
         layout!(
             RobotStateMsg,
@@ -90,7 +90,12 @@ pub fn layouts() -> Vec<MessageLayout> {
                 compute_time,
                 overruns,
                 inputs_received,
-                clients_seen
+                clients_seen,
+                owner,
+                has_owner,
+                refused_inputs,
+                flags,
+                fault
             ]
         ),
         layout!(

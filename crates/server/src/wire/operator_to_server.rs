@@ -44,8 +44,8 @@ pub struct OperatorInputMsg {
     pub left: HandMsg,
     /// Selected group 0..n_groups−1, or −1 for none.
     pub group: i32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// Bit mask: [`OperatorInputMsg::RELEASE`] gives control back; other bits 0.
+    pub flags: u32,
 }
 
 impl HandMsg {
@@ -84,6 +84,14 @@ impl HandMsg {
 }
 
 impl OperatorInputMsg {
+    /// `flags` bit: this client gives up control (its hands are not used).
+    pub const RELEASE: u32 = 1;
+
+    /// Whether the input gives control back.
+    pub fn releases(&self) -> bool {
+        self.flags & Self::RELEASE != 0
+    }
+
     /// The core's input. A negative group means none; a group too large stays too large, so
     /// validation refuses it with `input_unknown_group`.
     pub fn to_input(&self) -> OperatorInput {
@@ -105,7 +113,7 @@ impl OperatorInputMsg {
             right: HandMsg::from_input(&input.right),
             left: HandMsg::from_input(&input.left),
             group: input.group.map_or(-1, |g| g.min(i32::MAX as usize) as i32),
-            reserved: 0,
+            flags: 0,
         }
     }
 }

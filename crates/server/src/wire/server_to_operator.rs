@@ -67,6 +67,16 @@ pub struct RobotStateMsg {
     pub inputs_received: u32,
     /// Distinct clients seen since start.
     pub clients_seen: u32,
+    /// The client owning control (valid when `has_owner` is 1).
+    pub owner: u64,
+    /// 1 when a client owns control.
+    pub has_owner: u32,
+    /// Inputs refused this cycle because another client owns control.
+    pub refused_inputs: u32,
+    /// Bit mask: [`RobotStateMsg::RECORDING_FAILED`].
+    pub flags: u32,
+    /// The backend's fault this cycle (0 none; `BackendError::code`).
+    pub fault: u32,
 }
 
 /// Operator feedback (service `selfmotion/feedback`), one per control cycle.
@@ -115,6 +125,9 @@ fn array(v: &JointVector) -> [f64; MAX_JOINTS] {
 }
 
 impl RobotStateMsg {
+    /// `flags` bit: writing the recording failed (the loop goes on without it).
+    pub const RECORDING_FAILED: u32 = 1;
+
     /// The state message of one cycle.
     pub fn new(
         out: &TeleopOutput,
@@ -152,6 +165,15 @@ impl RobotStateMsg {
             overruns: stats.overruns,
             inputs_received: stats.inputs_received,
             clients_seen: stats.clients_seen,
+            owner: stats.owner.unwrap_or(0),
+            has_owner: u32::from(stats.owner.is_some()),
+            refused_inputs: stats.refused_inputs,
+            flags: if stats.recording_failed {
+                Self::RECORDING_FAILED
+            } else {
+                0
+            },
+            fault: stats.fault,
         }
     }
 }

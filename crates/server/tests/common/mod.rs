@@ -32,7 +32,7 @@ pub fn right_hand(position: [f64; 3], trigger: f64) -> Hand {
 /// A cycle of the default core on ideal kinematic joints at `q0`.
 pub fn kinematic_cycle(q0: &[f64]) -> Cycle {
     let chain = Chain::iiwa7();
-    let backend = KinematicBackend::new(&chain, q0, DT);
+    let backend = KinematicBackend::new(&chain, q0);
     Cycle::new(
         Teleop::new(chain, TeleopConfig::default()).unwrap(),
         Box::new(backend),

@@ -1,9 +1,11 @@
 //! `selfmotion serve`: the real-time control loop over iceoryx2.
 //!
-//! Per cycle, on absolute deadlines: take the operator inputs that arrived (at most
-//! `loop.max_inputs_per_cycle`, the newest wins) and run one [`Cycle`] whose sinks are the
-//! iceoryx2 publishers and the recorder; a sample goes to the [`reporter`] thread for the 1 Hz
-//! status line. The cycle itself does no I/O beyond shared memory and never waits on disk.
+//! Per cycle, on absolute deadlines paced by a [`Pacer`] (a late cycle runs once, never a burst
+//! of catch-up cycles; a stall re-syncs): take the operator inputs that arrived (at most
+//! `loop.max_inputs_per_cycle`) and run one [`Cycle`] whose sinks are the iceoryx2 publishers
+//! and the recorder; a sample goes to the reporter thread for the 1 Hz status line and the
+//! events. The cycle itself does no I/O beyond shared memory and never waits on disk. Only
+//! SIGINT and SIGTERM stop the loop.
 
 mod realtime;
 mod reporter;
@@ -16,17 +18,18 @@ use thiserror::Error;
 use selfmotion_kinematics::Chain;
 
 use super::build::{simulated_backend, start_recorder};
+use super::signals::ignore_stray_signals;
 use crate::config::ServerConfig;
 use crate::core::config::ConfigError;
 use crate::core::{MeasuredState, Teleop};
-use crate::cycle::{Cycle, CycleSink, CycleStats};
+use crate::cycle::{Cycle, CycleStats, Pacer};
 use crate::ipc::IpcError;
-use crate::ipc::services::{RobotLinkPorts, ServerPorts, open_node};
-use crate::record::{RecorderError, RecordingSummary};
+use crate::ipc::services::{RobotLinkPorts, ServerPorts, open_node, wait_until};
+use crate::record::{Recorder, RecorderError, RecordingSummary};
 use crate::robot::{Backend, BackendError, ExternalBackend};
 use crate::wire::OperatorInputMsg;
 use realtime::configure_realtime;
-use reporter::{CycleSample, MAX_CLIENTS, start_reporter};
+use reporter::{CycleSample, MAX_CLIENTS, Outputs, start_reporter};
 
 /// Why the server could not start or stopped with an error.
 #[derive(Debug, Error)]
@@ -53,12 +56,18 @@ pub struct ServeSummary {
     pub cycles: u64,
     /// Cycles whose compute time exceeded the budget.
     pub overruns: u64,
+    /// Cycles that started more than a period late (each ran once, none caught up).
+    pub late_cycles: u64,
+    /// Stalls: gaps of more than `loop.max_missed_periods` periods (each re-synced the core).
+    pub stalls: u64,
     /// Inputs received.
     pub inputs: u64,
     /// Distinct clients seen.
     pub clients: usize,
-    /// The recording, if any.
+    /// The recording, if one was written to the end.
     pub recording: Option<RecordingSummary>,
+    /// Why the recording failed (file and cause), if it did; control went on without it.
+    pub recording_error: Option<String>,
 }
 
 /// Runs the server until SIGINT/SIGTERM (or `max_duration`, for tests and benches).
@@ -74,14 +83,14 @@ pub fn serve(
     let dt = config.period();
     let names = &config.services;
     let node = open_node()?;
+    ignore_stray_signals();
     let mut ports = ServerPorts::open(&node, names, config.loop_.max_inputs_per_cycle)?;
     let backend: Box<dyn Backend> = match simulated_backend(config, &chain, &q0)? {
         Some(simulated) => simulated,
         None => Box::new(ExternalBackend::new(
             RobotLinkPorts::open(&node, names)?,
-            chain.dof(),
+            &chain,
             MeasuredState::at_rest(&q0),
-            dt,
             config.loop_.external_timeout,
         )),
     };
@@ -104,56 +113,54 @@ pub fn serve(
         names.state
     ));
 
-    let (mut samples, reporter) = start_reporter(status_line);
-    let period = Duration::from_secs_f64(dt);
+    let (mut samples, reporter) = start_reporter(Outputs {
+        status_line,
+        recording: recorder.as_ref().map(Recorder::failure_handle),
+    });
     let budget = config.loop_.overrun_budget_us * 1e-6;
+    let mut pacer = Pacer::new(dt, config.loop_.max_missed_periods);
     let start = Instant::now();
-    let mut deadline = start;
     let mut stats = CycleStats::default();
     let mut summary = ServeSummary::default();
     let mut clients: Vec<u64> = Vec::with_capacity(MAX_CLIENTS);
+    // Every input of a cycle, in arrival order (preallocated: the loop never allocates).
+    let mut inputs: Vec<OperatorInputMsg> = Vec::with_capacity(config.loop_.max_inputs_per_cycle);
     loop {
-        deadline += period;
-        let now = Instant::now();
-        let wait = if deadline > now {
-            deadline - now
-        } else {
-            Duration::ZERO
-        };
-        if node.wait(wait).is_err() {
+        if !wait_until(&node, start + Duration::from_secs_f64(pacer.deadline())) {
             break;
         }
         let woke = Instant::now();
-        stats.t = (woke - start).as_secs_f64();
-        stats.period_error = woke.saturating_duration_since(deadline).as_secs_f64();
-        // Inputs: every one is recorded, the newest this cycle wins.
-        let mut newest: Option<OperatorInputMsg> = None;
-        let mut received = 0u32;
-        while let Ok(Some(sample)) = ports.input.receive() {
+        let now = (woke - start).as_secs_f64();
+        stats.period_error = (now - pacer.deadline()).max(0.0);
+        let tick = pacer.tick(now);
+        summary.late_cycles += u64::from(tick.missed > 0);
+        summary.stalls += u64::from(tick.stalled);
+        inputs.clear();
+        while inputs.len() < config.loop_.max_inputs_per_cycle {
+            let Ok(Some(sample)) = ports.input.receive() else {
+                break;
+            };
             let msg = *sample.payload();
-            received += 1;
-            if let (Some(previous), Some(r)) = (newest.replace(msg), recorder.as_mut()) {
-                r.input(stats.t, &previous);
-            }
             if !clients.contains(&msg.client_id) && clients.len() < MAX_CLIENTS {
                 clients.push(msg.client_id);
             }
-            if received as usize >= config.loop_.max_inputs_per_cycle {
-                break;
-            }
+            inputs.push(msg);
         }
-        stats.inputs_received = received;
+        stats.inputs_received = inputs.len() as u32;
         stats.clients_seen = clients.len() as u32;
-        summary.inputs += u64::from(received);
-        let report = cycle.run(newest.as_ref(), dt, stats, &mut (&mut ports, &mut recorder));
+        stats.recording_failed = recorder.as_ref().is_some_and(Recorder::failed);
+        summary.inputs += inputs.len() as u64;
+        let report = cycle.run(&inputs, tick, stats, &mut (&mut ports, &mut recorder));
         let (mode, status) = (report.output.mode, report.output.status.code);
+        let owner = cycle.owner();
+        let fault = cycle.last().backend_error.clone();
         let compute = woke.elapsed().as_secs_f64();
         stats.compute_time = compute;
         if compute > budget {
             stats.overruns += 1;
         }
         let _ = samples.push(CycleSample {
-            t: stats.t,
+            t: now,
             period_error: stats.period_error,
             compute,
             mode,
@@ -161,6 +168,9 @@ pub fn serve(
             overruns: stats.overruns,
             clients: clients.len() as u32,
             dropped: recorder.as_ref().map_or(0, |r| r.dropped()),
+            owner,
+            fault,
+            recording_failed: stats.recording_failed,
         });
         if max_duration.is_some_and(|d| woke - start >= d) {
             break;
@@ -172,7 +182,11 @@ pub fn serve(
     summary.overruns = stats.overruns;
     summary.clients = clients.len();
     if let Some(r) = recorder {
-        summary.recording = Some(r.finish()?);
+        let failure = r.failure();
+        match r.finish() {
+            Ok(recording) => summary.recording = Some(recording),
+            Err(e) => summary.recording_error = Some(failure.unwrap_or_else(|| e.to_string())),
+        }
     }
     Ok(summary)
 }

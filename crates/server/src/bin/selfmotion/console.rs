@@ -18,7 +18,7 @@ pub struct Args {
     console_args: ConsoleArgs,
 }
 
-/// Runs the gateway until `--duration` or the process is stopped.
+/// Runs the gateway until `--duration`, SIGINT or SIGTERM.
 pub fn run(args: Args) -> Result<(), String> {
     let c = load_config(args.config.as_ref())?;
     let max = duration(args.duration)?;
@@ -27,10 +27,15 @@ pub fn run(args: Args) -> Result<(), String> {
         "console: relaying to the server on `{}` (start it with `selfmotion serve`)",
         c.services.input
     );
+    // Only SIGINT and SIGTERM stop the gateway; other signals are ignored.
+    selfmotion_server::apps::signals::handle_termination();
     let start = std::time::Instant::now();
     loop {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-        if max.is_some_and(|m| start.elapsed() >= m) {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        if selfmotion_server::apps::signals::stop_requested()
+            || max.is_some_and(|m| start.elapsed() >= m)
+        {
+            println!("console stopped");
             return Ok(());
         }
     }

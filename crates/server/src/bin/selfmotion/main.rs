@@ -1,6 +1,12 @@
 //! `selfmotion`: the teleoperation server's command line. One file per subcommand; this file
-//! alone maps their outcomes to exit codes (0 success, 1 failure with the reason on stderr,
-//! 2 bad arguments, from clap).
+//! alone maps their outcomes to exit codes:
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | success |
+//! | 1 | failure, the reason on stderr (bad configuration, no server, refused by the server, …) |
+//! | 2 | bad arguments (from clap) |
+//! | 3 | `serve` stopped normally but its recording failed (the stop summary is printed) |
 
 mod common;
 mod console;
@@ -38,7 +44,11 @@ enum Command {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Demo(args) => demo::run(args),
-        Command::Serve(args) => serve::run(args),
+        Command::Serve(args) => match serve::run(args) {
+            Ok(serve::Outcome::Done) => Ok(()),
+            Ok(serve::Outcome::RecordingFailed) => return ExitCode::from(3),
+            Err(e) => Err(e),
+        },
         Command::Console(args) => console::run(args),
         Command::Probe(args) => probe::run(args),
         Command::RobotSim(args) => robot_sim::run(args),

@@ -31,8 +31,9 @@ pub struct Args {
     console_args: ConsoleArgs,
 }
 
-/// Serves until a signal or `--duration`, then prints the stop summary.
-pub fn run(args: Args) -> Result<(), String> {
+/// Serves until SIGINT/SIGTERM or `--duration`, then prints the stop summary (always, also when
+/// the recording failed: that outcome is [`Outcome::RecordingFailed`]).
+pub fn run(args: Args) -> Result<Outcome, String> {
     let mut c = load_config(args.config.as_ref())?;
     if let Some(b) = args.backend {
         c.backend = b;
@@ -56,11 +57,30 @@ pub fn run(args: Args) -> Result<(), String> {
     })
     .map_err(|e| e.to_string())?;
     println!(
-        "stopped after {} cycles: {} overruns, {} inputs from {} clients",
-        summary.cycles, summary.overruns, summary.inputs, summary.clients
+        "stopped after {} cycles: {} overruns, {} late cycles, {} stalls, {} inputs from {} clients",
+        summary.cycles,
+        summary.overruns,
+        summary.late_cycles,
+        summary.stalls,
+        summary.inputs,
+        summary.clients
     );
     if let Some(r) = summary.recording {
         println!("{r}");
     }
-    Ok(())
+    Ok(match summary.recording_error {
+        Some(e) => {
+            eprintln!("selfmotion: {e}");
+            Outcome::RecordingFailed
+        }
+        None => Outcome::Done,
+    })
+}
+
+/// How a serve run ended.
+pub enum Outcome {
+    /// Stopped by a signal or `--duration`, everything written.
+    Done,
+    /// Stopped normally, but the recording could not be written to the end.
+    RecordingFailed,
 }
