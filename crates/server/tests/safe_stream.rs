@@ -13,7 +13,7 @@ use selfmotion_server::robot::{Backend, BackendError, KinematicBackend};
 use selfmotion_server::wire::{HandMsg, OperatorInputMsg};
 use selfmotion_server::{
     Cycle, CycleReport, CycleStats, Hand, MeasuredState, Mode, OperatorInput, Pacer, StatusCode,
-    Teleop, TeleopConfig, Tick,
+    Teleop, TeleopConfig,
 };
 
 const ACCELERATION: f64 = 10.0; // the default shaping.acceleration
