@@ -18,7 +18,8 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// stall, not jitter): the tests share a noisy 2-core machine with the compiler and each other.
 /// The production default is 500 µs; measured figures are in benches/README.md.
 struct Server {
-    child: Child,
+    /// `None` once stopped; a server left running by a failing test is killed on drop.
+    child: Option<Child>,
     dir: PathBuf,
     prefix: String,
     output: std::thread::JoinHandle<String>,
@@ -63,7 +64,7 @@ impl Server {
         let output =
             std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>().join("\n"));
         Server {
-            child,
+            child: Some(child),
             dir,
             prefix,
             output,
@@ -76,16 +77,31 @@ impl Server {
     }
 
     /// SIGTERM, then the exit status, the rest of stdout and stderr.
-    fn stop(self) -> (std::process::ExitStatus, String, String) {
-        unsafe { libc_kill(self.child.id() as i32, 15) };
-        let out = self.child.wait_with_output().unwrap();
-        let stdout = self.output.join().unwrap();
+    fn pid(&self) -> i32 {
+        self.child.as_ref().expect("running").id() as i32
+    }
+
+    fn stop(mut self) -> (std::process::ExitStatus, String, String) {
+        let child = self.child.take().expect("running");
+        unsafe { libc_kill(child.id() as i32, 15) };
+        let out = child.wait_with_output().unwrap();
+        let output = std::mem::replace(&mut self.output, std::thread::spawn(String::new));
+        let stdout = output.join().unwrap();
         std::fs::remove_dir_all(&self.dir).ok();
         (
             out.status,
             stdout,
             String::from_utf8_lossy(&out.stderr).into_owned(),
         )
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
     }
 }
 
@@ -364,8 +380,8 @@ fn recording_survives_a_killed_server_up_to_the_last_flushed_chunk() {
     let path = dir.join("killed.mcap");
     let mut server = Server::start("kill", &["--record", path.to_str().unwrap()]);
     std::thread::sleep(selfmotion_server::record::FLUSH_INTERVAL * 4);
-    server.child.kill().unwrap(); // SIGKILL: no chance to finalise
-    server.child.wait().unwrap();
+    server.child.as_mut().unwrap().kill().unwrap(); // SIGKILL: no chance to finalise
+    server.child.as_mut().unwrap().wait().unwrap();
     let bytes = std::fs::read(&path).unwrap();
     assert!(
         mcap::Summary::read(&bytes)
@@ -568,4 +584,313 @@ fn external_backend_drives_a_robot_in_another_process_and_holds_when_it_dies() {
     assert_inside_limits(&states);
     let (status, _, stderr) = server.stop();
     assert!(status.success(), "{stderr}");
+}
+
+const SIGCONT: i32 = 18;
+const SIGSTOP: i32 = 19;
+
+#[test]
+fn stray_signals_do_not_stop_serve_and_only_sigterm_does() {
+    let server = Server::start("signals", &[]);
+    let pid = server.pid();
+    // SIGHUP 1, SIGUSR1 10, SIGUSR2 12, SIGALRM 14, SIGCONT 18, SIGTSTP 20, SIGURG 23, SIGPROF 27.
+    for sig in [10, 12, 1, 14, 18, 20, 23, 27] {
+        unsafe { libc_kill(pid, sig) };
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let client = Client::connect(&server);
+    client.drain();
+    std::thread::sleep(Duration::from_millis(50));
+    assert!(
+        !client.drain().is_empty(),
+        "the loop still publishes after the stray signals"
+    );
+    let (status, stdout, stderr) = server.stop();
+    assert!(status.success(), "{stderr}");
+    assert!(stdout.contains("stopped after"), "{stdout}");
+}
+
+#[test]
+fn robot_sim_ignores_stray_signals_and_stops_on_sigterm() {
+    let prefix = format!("selfmotion-test-{}-robotsig", std::process::id());
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("config.toml");
+    std::fs::write(
+        &config,
+        format!("[services]\njoint_command = \"{prefix}/cmd\"\njoint_state = \"{prefix}/js\"\n"),
+    )
+    .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["robot-sim", "--backend", "kinematic", "--config"])
+        .arg(&config)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let pid = child.id() as i32;
+    for sig in [10, 1, 18, 20, 23, 27] {
+        unsafe { libc_kill(pid, sig) };
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    unsafe { libc_kill(pid, 15) };
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("robot-sim stopped after"), "{text}");
+    let periods: u64 = text
+        .split("stopped after ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    assert!(
+        periods > 400,
+        "it ran through the signals ({periods} periods)"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_full_disk_is_reported_and_the_loop_and_the_stop_summary_go_on() {
+    // A 256 KiB tmpfs: the recording starts, then the disk is full (ENOSPC) within seconds.
+    let disk = std::env::temp_dir().join(format!("selfmotion-full-{}", std::process::id()));
+    std::fs::create_dir_all(&disk).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+        .arg(&disk)
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        // Mounting needs root (CI runs as root and always runs this test).
+        eprintln!("skipped: cannot mount a small tmpfs here (not root)");
+        return;
+    }
+    let record = disk.join("full.mcap");
+    let server = Server::start("diskfull", &["--record", record.to_str().unwrap()]);
+    let client = Client::connect(&server);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut states = Vec::new();
+    while Instant::now() < deadline
+        && !states
+            .iter()
+            .any(|s: &RobotStateMsg| s.flags & RobotStateMsg::RECORDING_FAILED != 0)
+    {
+        std::thread::sleep(Duration::from_millis(200));
+        states.extend(client.drain());
+    }
+    assert!(
+        states
+            .iter()
+            .any(|s| s.flags & RobotStateMsg::RECORDING_FAILED != 0),
+        "the state carries the recording failure"
+    );
+    // Control goes on: states keep coming.
+    std::thread::sleep(Duration::from_millis(100));
+    assert!(!client.drain().is_empty());
+    let (status, stdout, stderr) = server.stop();
+    let _ = Command::new("umount").arg(&disk).status();
+    assert_eq!(
+        status.code(),
+        Some(3),
+        "exit code 3: stopped, recording failed"
+    );
+    assert!(
+        stdout.contains("stopped after"),
+        "the stop summary is printed: {stdout}"
+    );
+    assert!(stdout.contains("recording=FAILED"), "{stdout}");
+    assert!(
+        stderr.contains(record.to_str().unwrap()) && stderr.contains("No space left"),
+        "file and cause on stderr: {stderr}"
+    );
+    std::fs::remove_dir_all(&disk).ok();
+}
+
+#[test]
+fn probe_fails_naming_the_status_when_another_client_owns_control() {
+    let server = Server::start("probeowner", &[]);
+    let client = Client::connect(&server);
+    let owner = std::thread::spawn({
+        let prefix = server.prefix.clone();
+        move || {
+            // Keep control as client 99 for 2 s.
+            let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+            let input = node
+                .service_builder(&format!("{prefix}/input").as_str().try_into().unwrap())
+                .publish_subscribe::<OperatorInputMsg>()
+                .open()
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap();
+            for seq in 1..2000u64 {
+                let mut m = msg(seq, hand(0.3, 0.0));
+                m.client_id = 99;
+                input
+                    .loan_uninit()
+                    .unwrap()
+                    .write_payload(m)
+                    .send()
+                    .unwrap();
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let out = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["probe", "--seconds", "0.5", "--config"])
+        .arg(server.dir.join("config.toml"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "a refused probe fails");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not_owner"), "{stderr}");
+    owner.join().unwrap();
+    assert!(
+        client
+            .drain()
+            .iter()
+            .any(|s| s.has_owner == 1 && s.owner == 99)
+    );
+    server.stop();
+}
+
+/// The robot's side of `--backend external`, in this process: every millisecond it takes the
+/// newest joint command (as a 1 kHz robot does) and reports it back as the measured state.
+struct RobotPeer {
+    samples: std::sync::Arc<std::sync::Mutex<Vec<(Instant, [f64; 8])>>>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RobotPeer {
+    fn start(server: &Server) -> RobotPeer {
+        let names = selfmotion_server::config::ServiceNames {
+            joint_command: server.service("cmd"),
+            joint_state: server.service("js"),
+            ..Default::default()
+        };
+        let samples = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let thread = std::thread::spawn({
+            let samples = samples.clone();
+            let stop = stop.clone();
+            move || {
+                let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+                let ports =
+                    selfmotion_server::ipc::services::RobotPorts::open(&node, &names).unwrap();
+                let chain = Chain::iiwa7();
+                let q0 = selfmotion_server::config::ServerConfig::default()
+                    .q_start(&chain)
+                    .unwrap();
+                let mut q = [0.0; 8];
+                q[..7].copy_from_slice(&q0);
+                let start = Instant::now();
+                let mut next = start;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    let mut newest = None;
+                    while let Ok(Some(c)) = ports.command.receive() {
+                        newest = Some(c.payload().q);
+                    }
+                    if let Some(c) = newest {
+                        q = c;
+                        samples.lock().unwrap().push((Instant::now(), c));
+                    }
+                    let state = selfmotion_server::wire::MeasuredStateMsg {
+                        t: start.elapsed().as_secs_f64(),
+                        dof: 7,
+                        collision: 0,
+                        q,
+                        qd: [0.0; 8],
+                    };
+                    let _ = ports
+                        .state
+                        .loan_uninit()
+                        .map(|s| s.write_payload(state).send());
+                    next += Duration::from_millis(1);
+                    std::thread::sleep(next.saturating_duration_since(Instant::now()));
+                }
+            }
+        });
+        RobotPeer {
+            samples,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    fn finish(mut self) -> Vec<(Instant, [f64; 8])> {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.thread.take().unwrap().join().unwrap();
+        std::mem::take(&mut *self.samples.lock().unwrap())
+    }
+}
+
+#[test]
+fn after_sigstop_and_sigcont_the_robot_gets_no_catch_up_burst_and_the_arm_holds() {
+    let server = Server::start("sigstop", &["--backend", "external"]);
+    let robot = RobotPeer::start(&server);
+    let client = Client::connect(&server);
+    let pid = server.pid();
+    let mut seq = 0u64;
+    let mut seen: Option<RobotStateMsg> = None;
+    let mut statuses = Vec::new();
+    let start = Instant::now();
+    let mut stopped = false;
+    while start.elapsed() < Duration::from_secs(6) {
+        seq += 1;
+        let ready = seen.is_some_and(|s| {
+            ![
+                StatusCode::BackendFault,
+                StatusCode::Resynced,
+                StatusCode::ReclutchRequired,
+                StatusCode::NoInput,
+                StatusCode::LoopStalled,
+            ]
+            .map(|c| c as u32)
+            .contains(&s.status)
+        });
+        // The hand sweeps 10 cm back and forth at 0.1 m/s.
+        let phase = start.elapsed().as_secs_f64();
+        let x = 0.3 - 0.05 * (1.0 - (phase * 2.0).cos());
+        client.send(msg(seq, hand(x, if ready { 1.0 } else { 0.0 })));
+        std::thread::sleep(Duration::from_millis(1));
+        for s in client.drain() {
+            statuses.push(s.status);
+            seen = Some(s);
+        }
+        if !stopped && start.elapsed() > Duration::from_secs(2) {
+            stopped = true;
+            unsafe { libc_kill(pid, SIGSTOP) };
+            std::thread::sleep(Duration::from_secs(2));
+            unsafe { libc_kill(pid, SIGCONT) };
+        }
+    }
+    let samples = robot.finish();
+    let (status, stdout, stderr) = server.stop();
+    assert!(status.success(), "serve survives SIGSTOP/SIGCONT: {stderr}");
+    assert!(
+        statuses.contains(&(StatusCode::Ok as u32)),
+        "the arm moved before the stop"
+    );
+    assert!(
+        statuses.contains(&(StatusCode::LoopStalled as u32)),
+        "the stall is reported: {stdout}"
+    );
+    // On the robot's wall clock no joint ever moves faster than its limit (within the robot's
+    // own sampling jitter): no burst after SIGCONT.
+    let chain = Chain::iiwa7();
+    let mut worst: f64 = 0.0;
+    for w in samples.windows(2) {
+        let gap = (w[1].0 - w[0].0).as_secs_f64().max(1e-3);
+        for i in 0..7 {
+            let speed = (w[1].1[i] - w[0].1[i]).abs() / gap;
+            worst = worst.max(speed / chain.joints()[i].limits.velocity);
+        }
+    }
+    assert!(
+        worst <= 2.0,
+        "a joint moved at {worst:.1}× its velocity limit on the wall clock"
+    );
 }

@@ -6,8 +6,10 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Signals ignored by [`ignore_stray_signals`].
-const STRAY: [libc::c_int; 13] = [
+/// Signals ignored by [`ignore_stray_signals`]. SIGXFSZ among them: a file-size limit makes the
+/// recording's writes fail (reported), it must not kill the loop.
+const STRAY: [libc::c_int; 14] = [
+    libc::SIGXFSZ,
     libc::SIGHUP,
     libc::SIGUSR1,
     libc::SIGUSR2,

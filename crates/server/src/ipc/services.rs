@@ -64,10 +64,22 @@ fn name(s: &str) -> Result<ServiceName, IpcError> {
 /// SIGTERM, and [`Node::wait`] reports them.
 pub fn open_node() -> Result<Node<ipc::Service>, IpcError> {
     set_log_level(LogLevel::Error);
+    remove_dead_nodes();
     NodeBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
         .map_err(ipc("node"))
+}
+
+/// Removes the resources left by processes that died without closing their ports (a killed
+/// server would otherwise keep its services "in use" and block a restart).
+fn remove_dead_nodes() {
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::<ipc::Service>::Dead(view) = state {
+            let _ = view.try_remove_stale_resources();
+        }
+        CallbackProgression::Continue
+    });
 }
 
 /// Sleeps on `node` until `deadline`; returns `false` when SIGINT or SIGTERM asked the process

@@ -272,7 +272,15 @@ const FEEDBACK: usize = 2;
 const TF: usize = 3;
 
 fn mcap_err(e: mcap::McapError) -> RecorderError {
-    RecorderError::Mcap(e.to_string())
+    // The OS cause (ENOSPC, EIO, …) is in the source chain, not in mcap's own message.
+    let mut text = e.to_string();
+    let mut source = std::error::Error::source(&e);
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    RecorderError::Mcap(text)
 }
 
 fn nanos(t: f64) -> u64 {
