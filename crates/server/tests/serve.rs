@@ -758,8 +758,11 @@ fn probe_fails_naming_the_status_when_another_client_owns_control() {
 
 /// The robot's side of `--backend external`, in this process: every millisecond it takes the
 /// newest joint command (as a 1 kHz robot does) and reports it back as the measured state.
+/// Commands as the robot received them: arrival time and joint positions.
+type Samples = std::sync::Arc<std::sync::Mutex<Vec<(Instant, [f64; 8])>>>;
+
 struct RobotPeer {
-    samples: std::sync::Arc<std::sync::Mutex<Vec<(Instant, [f64; 8])>>>,
+    samples: Samples,
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
