@@ -19,7 +19,7 @@ except TimeoutError as e:
 with client:
     start = client.state()
     print(f"connected: mode {start.mode}, flange at {start.flange[:3, 3].round(4)} m")
-    for k in range(101):  # 100 Hz for one second, then hold the pose briefly
+    for k in range(131):  # 100 Hz: 0.8 s moving, then hold the pose for 0.5 s
         z = 1.0 + 0.05 * min(1.0, k / 80)
         client.send(right=selfmotion.Hand(position=(0.3, -0.2, z), trigger=1.0))
         time.sleep(0.01)

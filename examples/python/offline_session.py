@@ -35,6 +35,10 @@ while state.t < 60.0:
         session.step(right=None, periods=50)  # let go of the right trigger
         session.step(left=selfmotion.Hand(position=left, orientation=level, trigger=1.0), group=0, periods=20)
         a = 0.6 if turns % 2 == 0 else -0.6
+        for k in range(1, 21):  # turn the hand over 0.2 s (the server refuses jumps > 30°)
+            b = a * k / 20
+            partial = (math.sin(b / 2), 0.0, 0.0, math.cos(b / 2))
+            session.step(left=selfmotion.Hand(position=left, orientation=partial, trigger=1.0), group=0, periods=10)
         twist = (math.sin(a / 2), 0.0, 0.0, math.cos(a / 2))
         turned = session.step(left=selfmotion.Hand(position=left, orientation=twist, trigger=1.0), group=0, periods=3000)
         session.step(periods=50)  # release both

@@ -50,8 +50,11 @@ def test_null_space_turn_keeps_the_flange_position() -> None:
     p0 = before.flange[:3, 3].copy()
     left = (0.0, 0.3, 1.0)
     s.step(left=hand(left), group=0, periods=20)  # engage level
-    a = 0.6
-    twist = (math.sin(a / 2), 0.0, 0.0, math.cos(a / 2))
+    # The hand turns to 0.6 rad over 20 ms (a turn of more than 30° between inputs is refused).
+    for k in range(1, 21):
+        a = 0.03 * k
+        s.step(left=hand(left, q=(math.sin(a / 2), 0.0, 0.0, math.cos(a / 2))), group=0)
+    twist = (math.sin(0.3), 0.0, 0.0, math.cos(0.3))
     st = s.step(left=hand(left, q=twist), group=0, periods=1000)
     assert st.mode == "null_space" and st.status == "ok"
     assert np.max(np.abs(st.q[:3] - before.q[:3])) > 0.1, "group 1 (A1–A3) turned"
