@@ -1,7 +1,8 @@
 //! One full control cycle of the teleoperation core (kinematics, controller, monitor).
 //!
-//! `cargo bench -p selfmotion-server`; figures go to `benches/README.md`. The baseline in the
-//! same run is the bare kinematics update the step contains.
+//! `cargo bench -p selfmotion-server --bench teleop`; figures go to `benches/README.md`. The
+//! baselines in the same run are the bare kinematics update the step contains, and the same
+//! steps with command shaping switched off (the cost of shaping).
 
 use std::hint::black_box;
 
@@ -21,11 +22,17 @@ fn step(c: &mut Criterion) {
     });
 
     let level = [0.0, 0.0, 0.0, 1.0];
-    for (name, right_trigger, left_trigger) in
-        [("end_effector", 1.0, 0.0), ("null_space", 0.0, 1.0)]
-    {
-        let mut teleop = Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap();
-        let measured = MeasuredState::at_rest(&Q0);
+    for (name, right_trigger, left_trigger, shaping) in [
+        ("end_effector", 1.0, 0.0, true),
+        ("null_space", 0.0, 1.0, true),
+        ("baseline_end_effector_without_shaping", 1.0, 0.0, false),
+        ("baseline_null_space_without_shaping", 0.0, 1.0, false),
+    ] {
+        let mut config = TeleopConfig::default();
+        config.shaping.enabled = shaping;
+        let mut teleop = Teleop::new(Chain::iiwa7(), config).unwrap();
+        // The robot follows the command (an ideal plant), so no cycle re-syncs.
+        let mut measured = MeasuredState::at_rest(&Q0);
         let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5);
         let mut seq = 0u64;
         g.bench_function(name, |b| {
@@ -34,6 +41,7 @@ fn step(c: &mut Criterion) {
                 // A slowly moving hand so every cycle does real work; reset well inside the limits.
                 if seq % 2000 == 0 {
                     teleop.reset();
+                    measured = MeasuredState::at_rest(&Q0);
                 }
                 let s = (seq % 2000) as f64 * 1e-4;
                 let input = OperatorInput {
@@ -51,7 +59,9 @@ fn step(c: &mut Criterion) {
                     ),
                     group: Some(0),
                 };
-                teleop.step(Some(black_box(&input)), &measured, 0.001)
+                let out = teleop.step(Some(black_box(&input)), &measured, 0.001);
+                measured.q = out.q_cmd;
+                out
             })
         });
     }

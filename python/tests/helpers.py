@@ -39,7 +39,8 @@ def server_config(prefix: str, backend: str = "kinematic") -> str:
     p = prefix
     return (
         f'backend = "{backend}"\n[loop]\nrealtime_priority = 0\nlock_memory = false\n'
-        "overrun_budget_us = 20000.0\n"
+        # Tests share a noisy 2-core machine: a stall is 100 missed periods here (production: 5).
+        "overrun_budget_us = 20000.0\nmax_missed_periods = 100\n"
         f'[services]\ninput = "{p}/input"\nstate = "{p}/state"\nfeedback = "{p}/feedback"\n'
         f'joint_command = "{p}/cmd"\njoint_state = "{p}/js"\nevent = "{p}/event"\n'
     )

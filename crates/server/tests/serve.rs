@@ -16,7 +16,8 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// The test servers count a cycle as an overrun only when its compute time exceeds 20 ms (a
 /// stall, not jitter): the tests share a noisy 2-core machine with the compiler and each other.
-/// The production default is 500 µs; measured figures are in benches/README.md.
+/// The production default is 500 µs; measured figures are in benches/README.md. Likewise a stall
+/// (hold and re-sync) is 100 missed periods here, 5 in production.
 struct Server {
     /// `None` once stopped; a server left running by a failing test is killed on drop.
     child: Option<Child>,
@@ -36,7 +37,7 @@ impl Server {
         std::fs::write(
             &config,
             format!(
-                "backend = \"kinematic\"\n[loop]\nrealtime_priority = 0\nlock_memory = false\noverrun_budget_us = 20000.0\n[services]\ninput = \"{p}/input\"\nstate = \"{p}/state\"\nfeedback = \"{p}/feedback\"\njoint_command = \"{p}/cmd\"\njoint_state = \"{p}/js\"\nevent = \"{p}/event\"\n",
+                "backend = \"kinematic\"\n[loop]\nrealtime_priority = 0\nlock_memory = false\noverrun_budget_us = 20000.0\nmax_missed_periods = 100\n[services]\ninput = \"{p}/input\"\nstate = \"{p}/state\"\nfeedback = \"{p}/feedback\"\njoint_command = \"{p}/cmd\"\njoint_state = \"{p}/js\"\nevent = \"{p}/event\"\n",
                 p = prefix
             ),
         )
