@@ -265,7 +265,12 @@ class Client:
         config_toml: str | None = None,
     ) -> None: ...
     def send(self, right: Hand | None = None, left: Hand | None = None, group: int | None = None) -> int:
-        """Publishes one operator input; returns its sequence number."""
+        """Publishes one operator input; returns its sequence number.
+
+        The first client whose input is accepted owns control; others are refused (they watch)
+        until the owner releases it or sends nothing for the input timeout (0.1 s)."""
+    def release(self) -> None:
+        """Gives control back at once, so another client may take it."""
     def state(self) -> State:
         """The newest state (waits up to the timeout for one newer than the last returned)."""
     def feedback(self) -> Feedback:
@@ -275,7 +280,8 @@ class Client:
     @property
     def dof(self) -> int: ...
     def close(self) -> None:
-        """Releases the shared-memory ports; later calls raise :class:`selfmotion.errors.IpcError`."""
+        """Gives control back and releases the shared-memory ports; later calls raise
+        :class:`selfmotion.errors.IpcError`."""
     def __enter__(self) -> Client: ...
     def __exit__(
         self,

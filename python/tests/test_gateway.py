@@ -183,3 +183,24 @@ def test_a_silent_controller_is_bridged_briefly_then_the_arm_holds(tmp_path: Pat
         assert st.mode == "hold" and st.status == "input_timeout"
         assert 0.25 <= held_after < 1.0, held_after
         ws.close()
+
+
+def test_a_controller_silent_longer_than_the_input_timeout_loses_control_to_another_page(
+    tmp_path: Path,
+) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        first = controller(srv.ws)
+        for seq in range(1, 11):
+            first.send(json.dumps({"type": "input", "seq": seq, "right": HAND, "left": None, "group": None}))
+            time.sleep(0.01)
+        with connect(srv.ws, open_timeout=5) as second:
+            frames(second, "welcome")
+            # While the first page is active, control stays with it.
+            second.send(json.dumps({"type": "hello", "role": "control"}))
+            assert error_code(second) == "control_taken"
+            time.sleep(0.3)  # the first page goes quiet (longer than the 100 ms input timeout)
+            second.send(json.dumps({"type": "hello", "role": "control"}))
+            assert frames(second, "control")["role"] == "control"
+            first.send(json.dumps({"type": "input", "seq": 11, "right": HAND, "left": None, "group": None}))
+            assert error_code(first) == "not_controller"
+        first.close()

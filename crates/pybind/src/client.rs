@@ -56,6 +56,11 @@ impl PyClient {
             .map_err(errors::client)
     }
 
+    /// Gives control back at once, so another client may take it.
+    fn release(&mut self) -> PyResult<()> {
+        self.client()?.release().map_err(errors::client)
+    }
+
     fn state(&mut self) -> PyResult<PyState> {
         let inner = self.client()?.state().map_err(errors::client)?;
         Ok(PyState { inner })
@@ -76,8 +81,11 @@ impl PyClient {
         Ok(self.client()?.chain().dof())
     }
 
-    /// Releases the iceoryx2 ports; later calls raise `IpcError`.
+    /// Gives control back and releases the iceoryx2 ports; later calls raise `IpcError`.
     fn close(&mut self) {
+        if let Some(c) = self.inner.as_mut() {
+            let _ = c.release();
+        }
         self.inner = None;
     }
 

@@ -160,6 +160,22 @@ impl Client {
         Ok(self.seq)
     }
 
+    /// Gives control back at once (an input with the `RELEASE` flag), so another client may take
+    /// it without waiting for this client's lease to end.
+    pub fn release(&mut self) -> Result<(), ClientError> {
+        self.seq += 1;
+        let input = OperatorInput {
+            seq: self.seq,
+            timestamp: self.epoch.elapsed().as_secs_f64(),
+            right: Hand::ABSENT,
+            left: Hand::ABSENT,
+            group: None,
+        };
+        let mut msg = OperatorInputMsg::from_input(&input, self.client_id);
+        msg.flags = OperatorInputMsg::RELEASE;
+        self.send_message(msg)
+    }
+
     /// Publishes a prepared input message as it is (the console gateway relays through this).
     pub fn send_message(&mut self, msg: OperatorInputMsg) -> Result<(), ClientError> {
         let sample = self.input.loan_uninit().map_err(ipc("loan"))?;
