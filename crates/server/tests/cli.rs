@@ -92,3 +92,34 @@ fn unknown_config_key_is_an_error_naming_it() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn console_ignores_stray_signals_and_stops_on_sigterm() {
+    // A page directory of its own, so the test does not depend on the built page.
+    let dir = std::env::temp_dir().join(format!("selfmotion-console-sig-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("index.html"), "<!doctype html><title>t</title>").unwrap();
+    let mut child = selfmotion()
+        .args(["console", "--bind", "127.0.0.1:0", "--web"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let pid = child.id() as i32;
+    // SIGHUP, SIGUSR1, SIGUSR2, SIGPIPE, SIGALRM, SIGTSTP, SIGPROF: none of them ends it.
+    for sig in [1, 10, 12, 13, 14, 20, 27] {
+        unsafe { kill(pid, sig) };
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(child.try_wait().unwrap().is_none(), "still running");
+    unsafe { kill(pid, 15) };
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("console stopped"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+unsafe extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
+}

@@ -583,6 +583,72 @@ fn external_backend_drives_a_robot_in_another_process_and_holds_when_it_dies() {
     assert_eq!(last.status, StatusCode::BackendFault as u32);
     assert_eq!(last.mode, 0);
     assert_inside_limits(&states);
+
+    // The robot comes back at another pose (moved by hand while its driver was down): the server
+    // re-syncs to it and does not drive it back, although the operator still holds the clutch.
+    let chain = Chain::iiwa7();
+    let mut q_deg: Vec<f64> = selfmotion_server::config::ServerConfig::default()
+        .q_start(&chain)
+        .unwrap()
+        .iter()
+        .map(|q| q.to_degrees())
+        .collect();
+    q_deg[0] += 15.0;
+    let moved_config = server.dir.join("moved.toml");
+    let base = std::fs::read_to_string(server.dir.join("config.toml")).unwrap();
+    std::fs::write(
+        &moved_config,
+        format!("{base}[robot]\nq_start_deg = {q_deg:?}\n"),
+    )
+    .unwrap();
+    let mut robot = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args([
+            "robot-sim",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "60",
+            "--config",
+        ])
+        .arg(&moved_config)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut after = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline
+        && !after
+            .iter()
+            .any(|s: &RobotStateMsg| s.status == StatusCode::ReclutchRequired as u32)
+    {
+        seq += 1;
+        client.send(msg(seq, hand(0.25, 1.0)));
+        std::thread::sleep(Duration::from_millis(1));
+        after.extend(client.drain());
+    }
+    for _ in 0..300 {
+        seq += 1;
+        client.send(msg(seq, hand(0.25, 1.0)));
+        std::thread::sleep(Duration::from_millis(1));
+        after.extend(client.drain());
+    }
+    robot.kill().unwrap();
+    robot.wait().unwrap();
+    assert!(
+        after
+            .iter()
+            .any(|s| s.status == StatusCode::Resynced as u32),
+        "the server re-synced to the robot that came back"
+    );
+    let last = after.last().unwrap();
+    assert_eq!(last.status, StatusCode::ReclutchRequired as u32);
+    let a1 = q_deg[0].to_radians();
+    assert!(
+        (last.q_cmd[0] - a1).abs() < 0.005 && (last.q[0] - a1).abs() < 0.005,
+        "command {} and robot {} stay where the robot came back ({a1})",
+        last.q_cmd[0],
+        last.q[0]
+    );
     let (status, _, stderr) = server.stop();
     assert!(status.success(), "{stderr}");
 }
