@@ -2,7 +2,8 @@
 //!
 //! `cargo bench -p selfmotion-server --bench teleop`; figures go to `benches/README.md`. The
 //! baselines in the same run are the bare kinematics update the step contains, and the same
-//! steps with command shaping switched off (the cost of shaping).
+//! steps with command shaping switched off (the cost of shaping); the end-effector step with
+//! shaping is the baseline of the automatic posture task.
 
 use std::hint::black_box;
 
@@ -22,14 +23,28 @@ fn step(c: &mut Criterion) {
     });
 
     let level = [0.0, 0.0, 0.0, 1.0];
-    for (name, right_trigger, left_trigger, shaping) in [
-        ("end_effector", 1.0, 0.0, true),
-        ("null_space", 0.0, 1.0, true),
-        ("baseline_end_effector_without_shaping", 1.0, 0.0, false),
-        ("baseline_null_space_without_shaping", 0.0, 1.0, false),
+    for (name, right_trigger, left_trigger, shaping, posture) in [
+        ("end_effector", 1.0, 0.0, true, false),
+        ("null_space", 0.0, 1.0, true, false),
+        (
+            "baseline_end_effector_without_shaping",
+            1.0,
+            0.0,
+            false,
+            false,
+        ),
+        (
+            "baseline_null_space_without_shaping",
+            0.0,
+            1.0,
+            false,
+            false,
+        ),
+        ("end_effector_with_posture_task", 1.0, 0.0, true, true),
     ] {
         let mut config = TeleopConfig::default();
         config.shaping.enabled = shaping;
+        config.posture.enabled = posture;
         let mut teleop = Teleop::new(Chain::iiwa7(), config).unwrap();
         // The robot follows the command (an ideal plant), so no cycle re-syncs.
         let mut measured = MeasuredState::at_rest(&Q0);

@@ -105,7 +105,8 @@ export class Panel {
     });
     const q = (sel) => this.root.querySelector(sel);
     q('#mode').textContent = state.mode.replace('_', '-');
-    q('#status').textContent = describeStatus(state.status, state.status_joint, this.names);
+    const auto = state.posture ? ' · automatic posture' : '';
+    q('#status').textContent = describeStatus(state.status, state.status_joint, this.names) + auto;
     q('#status').dataset.status = state.status;
     q('#latency').textContent = latencyMs == null ? '—' : `${latencyMs.toFixed(1)} ms`;
     q('#role').textContent = role;

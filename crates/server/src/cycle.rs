@@ -323,6 +323,12 @@ impl Cycle {
         self.restart();
     }
 
+    /// Drives another robot with another core from now on (the cycle counter and time go on).
+    pub fn replace(&mut self, teleop: Teleop, backend: Box<dyn Backend>) {
+        self.teleop = teleop;
+        self.replace_backend(backend);
+    }
+
     /// Forgets the command, the clutch, the client and the lease; the next cycle starts again
     /// from the robot's measured state.
     pub fn restart(&mut self) {

@@ -1,5 +1,6 @@
 //! `selfmotion demo`: the thesis scenario twice on the simulated arm, driven by the scripted
-//! operator — condition 1 end-effector control only, condition 2 with the null-space adjustment.
+//! operator — condition 1 end-effector control only, condition 2 with the null-space adjustment —
+//! and a third run beyond the thesis: end-effector control with the automatic posture task.
 
 use std::path::Path;
 
@@ -41,7 +42,8 @@ pub enum DemoError {
 /// The outcome of one condition.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConditionSummary {
-    /// `"end_effector_only"` or `"null_space_adjustment"`.
+    /// `"end_effector_only"`, `"null_space_adjustment"` (the thesis' two conditions) or
+    /// `"end_effector_with_posture"` (end-effector control with the automatic null-space task).
     pub condition: String,
     /// Whether the finish sphere was reached.
     pub completed: bool,
@@ -78,8 +80,8 @@ pub struct DemoSummary {
     pub recording: Option<RecordingSummary>,
 }
 
-/// Runs the demo; with `record`, both conditions go into one MCAP file (condition 2 follows
-/// condition 1 in time).
+/// Runs the demo; with `record`, every condition goes into one MCAP file (each follows the
+/// previous one in time).
 pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSummary, DemoError> {
     let chain = config.chain()?;
     let scenario = Scenario::thesis();
@@ -90,7 +92,12 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
             reason: e.to_string(),
         })?;
     let dt = config.period();
-    let teleop = Teleop::new(chain.clone(), config.teleop.clone())?;
+    // Conditions 1 and 2 are the thesis' (no automatic task); condition 3 adds it.
+    let mut with_posture = config.teleop.clone();
+    with_posture.posture.enabled = true;
+    let mut thesis = config.teleop.clone();
+    thesis.posture.enabled = false;
+    let teleop = Teleop::new(chain.clone(), thesis.clone())?;
     let fresh_arm = || {
         simulated_backend(config, &chain, &scenario.q_start())?.ok_or(DemoError::ExternalBackend)
     };
@@ -98,15 +105,20 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
     let mut recorder = start_recorder(config, record, &chain)?;
     let script = OperatorScript::default();
     let mut conditions = Vec::new();
-    for (index, (name, strategy)) in [
-        ("end_effector_only", Strategy::EndEffectorOnly),
-        ("null_space_adjustment", Strategy::NullSpaceAdjust),
+    for (index, (name, strategy, core)) in [
+        ("end_effector_only", Strategy::EndEffectorOnly, &thesis),
+        ("null_space_adjustment", Strategy::NullSpaceAdjust, &thesis),
+        (
+            "end_effector_with_posture",
+            Strategy::EndEffectorOnly,
+            &with_posture,
+        ),
     ]
     .into_iter()
     .enumerate()
     {
         if index > 0 {
-            cycle.replace_backend(fresh_arm()?);
+            cycle.replace(Teleop::new(chain.clone(), core.clone())?, fresh_arm()?);
         }
         let mut failure = FirstFailure(None);
         let result = match recorder.as_mut() {
@@ -161,7 +173,8 @@ impl std::fmt::Display for DemoSummary {
         for c in &self.conditions {
             let title = match c.condition.as_str() {
                 "end_effector_only" => "condition 1 — end-effector control only",
-                _ => "condition 2 — with null-space adjustment (group 1)",
+                "null_space_adjustment" => "condition 2 — with null-space adjustment (group 1)",
+                _ => "beyond the thesis — end-effector control with the automatic posture task",
             };
             writeln!(f, "\n{title}")?;
             writeln!(

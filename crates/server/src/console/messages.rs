@@ -281,6 +281,7 @@ pub fn state_message(
         "sigma_min": state.sigma_min,
         "collision": state.collision != 0,
         "overruns": state.overruns,
+        "posture": state.flags & RobotStateMsg::POSTURE_ACTIVE != 0,
         "ack": ack,
         "controlled": controlled,
         "feedback": fb,

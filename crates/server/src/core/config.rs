@@ -205,6 +205,42 @@ impl Default for ShapingConfig {
     }
 }
 
+/// The automatic secondary task of end-effector control (off by default: the thesis' condition 1
+/// is the pure resolved-rate controller). In the null space of the full 6 × n Jacobian, so the
+/// flange follows the hand unchanged to first order, it pulls every joint away from its limits
+/// and, optionally, towards a preferred posture. It never runs in null-space mode (the operator
+/// drives the null space there) nor in Hold.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PostureConfig {
+    /// Whether the task runs (default false).
+    pub enabled: bool,
+    /// Joint-limit avoidance gain, 1/s (default 2): the speed towards the middle of a joint's
+    /// range is `gain · (u + 2u³) · half-range` before the projection, u = the normalised offset
+    /// from the middle (−1..1): a linear centring (as Drake's joint-centring term) that is three
+    /// times stronger at a limit. Higher gains settle the arm faster on a repeated hand path and
+    /// cost more tracking error while they do; 0 switches the pull off.
+    pub limit_gain: f64,
+    /// Preferred posture, degrees per joint (empty: none).
+    pub preferred_deg: Vec<f64>,
+    /// Gain towards the preferred posture, 1/s (default 0: off even if a posture is given).
+    pub preferred_gain: f64,
+    /// The task fades in over this long after end-effector control engages, s (default 1).
+    pub ramp: f64,
+}
+
+impl Default for PostureConfig {
+    fn default() -> Self {
+        PostureConfig {
+            enabled: false,
+            limit_gain: 2.0,
+            preferred_deg: Vec::new(),
+            preferred_gain: 0.0,
+            ramp: 1.0,
+        }
+    }
+}
+
 /// When the core re-starts from the measured robot state.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -240,6 +276,8 @@ pub struct TeleopConfig {
     pub shaping: ShapingConfig,
     /// Re-sync to the measured state.
     pub resync: ResyncConfig,
+    /// The automatic null-space task of end-effector control.
+    pub posture: PostureConfig,
     /// Joint groups as lists of 0-based joint indices (default: the thesis' four iiwa groups).
     pub groups: Vec<Vec<usize>>,
 }
@@ -255,6 +293,7 @@ impl Default for TeleopConfig {
             input: InputConfig::default(),
             shaping: ShapingConfig::default(),
             resync: ResyncConfig::default(),
+            posture: PostureConfig::default(),
             groups: vec![vec![0, 1, 2], vec![1, 3, 5], vec![0, 3, 4], vec![6]],
         }
     }
@@ -401,6 +440,18 @@ impl TeleopConfig {
             }
         }
         positive("resync.tolerance", self.resync.tolerance)?;
+        let p = &self.posture;
+        non_negative("posture.limit_gain", p.limit_gain)?;
+        non_negative("posture.preferred_gain", p.preferred_gain)?;
+        positive("posture.ramp", p.ramp)?;
+        if !p.preferred_deg.is_empty()
+            && (p.preferred_deg.len() != dof || p.preferred_deg.iter().any(|v| !v.is_finite()))
+        {
+            return Err(ConfigError::InvalidValue {
+                field: "posture.preferred_deg",
+                reason: format!("needs {dof} finite values, got {}", p.preferred_deg.len()),
+            });
+        }
         positive(
             "input.quaternion_tolerance",
             self.input.quaternion_tolerance,

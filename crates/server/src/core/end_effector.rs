@@ -72,7 +72,55 @@ pub(crate) fn task_velocity(
     xdot
 }
 
-/// One end-effector step from the commanded joints of `arm`.
+/// The automatic task's joint velocity before projection: away from the limits (a cubic pull,
+/// negligible mid-range) plus, optionally, towards a preferred posture (rad/s).
+pub(crate) fn posture_velocity(chain: &Chain, q: &JointVector, posture: &Posture) -> JointVector {
+    let mut v = JointVector::zeros();
+    for (i, joint) in chain.joints().iter().enumerate() {
+        let l = &joint.limits;
+        if l.lower.is_finite() && l.upper.is_finite() {
+            let mid = 0.5 * (l.upper + l.lower);
+            let half = 0.5 * (l.upper - l.lower);
+            let u = ((q[i] - mid) / half).clamp(-1.0, 1.0);
+            // Linear centring (Drake's joint-centring term), three times stronger at a limit.
+            v[i] -= posture.limit_gain * (u + 2.0 * u * u * u) * half;
+        }
+        if let Some(p) = &posture.preferred {
+            v[i] += posture.preferred_gain * (p[i] - q[i]);
+        }
+    }
+    v
+}
+
+/// The largest share s ∈ [0, 1] of the secondary step `null` that fits, with the primary step
+/// `primary`, inside every joint's velocity limit.
+fn null_share(primary: &JointVector, null: &JointVector, chain: &Chain, dt: f64) -> f64 {
+    let mut s = 1.0f64;
+    for (i, joint) in chain.joints().iter().enumerate() {
+        let max = joint.limits.velocity * dt;
+        let room = if null[i] > 0.0 {
+            max - primary[i]
+        } else if null[i] < 0.0 {
+            -max - primary[i]
+        } else {
+            continue;
+        };
+        s = s.min((room / null[i]).max(0.0));
+    }
+    s
+}
+
+/// The automatic secondary task, in SI units (see [`PostureConfig`](super::config::PostureConfig)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Posture {
+    pub limit_gain: f64,
+    pub preferred: Option<JointVector>,
+    pub preferred_gain: f64,
+}
+
+/// One end-effector step from the commanded joints of `arm`; with `posture`, the automatic
+/// task is added in the null space of J (the flange motion is unchanged to first order).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn step(
     arm: Arm<'_>,
     hand: &Hand,
@@ -80,6 +128,7 @@ pub(crate) fn step(
     config: &EndEffectorConfig,
     policy: LimitPolicy,
     damping: &Damping,
+    posture: Option<&Posture>,
     dt: f64,
 ) -> Step {
     let wanted = target(hand, anchor);
@@ -90,8 +139,16 @@ pub(crate) fn step(
     let svd = kin.svd();
     let (dq, status) = match policy {
         LimitPolicy::Halt => {
-            let mut dq = svd.pseudo_inverse(j).apply(&xdot) * dt;
+            let pinv = svd.pseudo_inverse(j);
+            let mut dq = pinv.apply(&xdot) * dt;
             scale_to_velocity_limits(&mut dq, chain, dt);
+            if let Some(p) = posture {
+                // (I − J⁺J)·q̇₀: the part of the task that does not move the flange, only with
+                // the velocity the operator's motion leaves free (the operator has priority).
+                let v0 = posture_velocity(chain, q, p);
+                let null = (v0 - pinv.apply(&j.apply(&v0))) * dt;
+                dq += null * null_share(&dq, &null, chain, dt);
+            }
             let mut status = halt_at_limits(&mut dq, q, chain);
             let threshold = config.singular_threshold;
             // A single step changes σ_min by far less than the threshold, so the exact look-ahead
@@ -110,7 +167,19 @@ pub(crate) fn step(
             }
             (dq, status)
         }
-        LimitPolicy::Damped => damped_step(chain, q, j, &xdot, damping, dt),
+        LimitPolicy::Damped => {
+            let (mut dq, status) = damped_step(chain, q, j, &xdot, damping, dt);
+            if let Some(p) = posture {
+                let pinv = svd.pseudo_inverse(j);
+                let v0 = posture_velocity(chain, q, p);
+                let null = (v0 - pinv.apply(&j.apply(&v0))) * dt;
+                let combined = dq + null * null_share(&dq, &null, chain, dt);
+                if halt_at_limits(&mut combined.clone(), q, chain).code == StatusCode::Ok {
+                    dq = combined;
+                }
+            }
+            (dq, status)
+        }
     };
     Step { dq, status, target }
 }

@@ -25,7 +25,7 @@ use selfmotion_kinematics::{Chain, Damping, JointGroups, JointVector, Kinematics
 pub use measured::MeasuredState;
 
 use config::{ConfigError, TeleopConfig};
-use end_effector::{Anchor, Arm, Step};
+use end_effector::{Anchor, Arm, Posture, Step};
 use input::{Hand, OperatorInput};
 use monitor::{Feedback, Monitor};
 use shaping::{Shaper, ShapingLimits};
@@ -59,6 +59,9 @@ pub struct TeleopOutput {
     pub time: f64,
     /// Sequence number of the last accepted input.
     pub input_seq: Option<u64>,
+    /// Whether the automatic null-space task (posture) moved the arm this cycle: the motion
+    /// that is not the operator's own.
+    pub posture_active: bool,
 }
 
 /// The teleoperation core (switcher, end-effector and null-space controllers, monitor).
@@ -97,6 +100,10 @@ pub struct Teleop {
     faulted: bool,
     shaper: Shaper,
     shaping: ShapingLimits,
+    /// The automatic null-space task of end-effector mode, when enabled.
+    posture: Option<Posture>,
+    /// When end-effector mode last engaged (core time), for the task's fade-in.
+    engaged_at: f64,
     dt: f64,
     time: f64,
     monitor: Monitor,
@@ -116,6 +123,15 @@ impl Teleop {
                 .copied()
                 .unwrap_or(sh.acceleration);
         }
+        let p = &config.posture;
+        let posture = p.enabled.then(|| Posture {
+            limit_gain: p.limit_gain,
+            preferred: (!p.preferred_deg.is_empty()).then(|| {
+                let rad: Vec<f64> = p.preferred_deg.iter().map(|d| d.to_radians()).collect();
+                selfmotion_kinematics::joint_vector(&rad)
+            }),
+            preferred_gain: p.preferred_gain,
+        });
         let shaping = ShapingLimits {
             acceleration,
             cartesian_speed: sh.cartesian_speed,
@@ -140,6 +156,8 @@ impl Teleop {
             faulted: false,
             shaper: Shaper::default(),
             shaping,
+            posture,
+            engaged_at: 0.0,
             dt: 0.0,
             time: 0.0,
             monitor: Monitor::default(),
@@ -180,6 +198,7 @@ impl Teleop {
             feedback: Feedback::empty(self.chain.dof(), self.groups.len()),
             time: self.time,
             input_seq: self.last_seq,
+            posture_active: false,
         }
     }
 
@@ -299,6 +318,9 @@ impl Teleop {
             &self.config.clutch,
         );
         let regroup = mode == Mode::NullSpace && self.engaged_group != inp.group;
+        if mode == Mode::EndEffector && previous != Mode::EndEffector {
+            self.engaged_at = self.time;
+        }
         if mode != previous || regroup || self.anchor.is_none() {
             self.anchor = match mode {
                 Mode::EndEffector => Some(Anchor::latch(&inp.right, self.kin.flange())),
@@ -313,6 +335,15 @@ impl Teleop {
         }
         match (mode, self.anchor) {
             (Mode::EndEffector, Some(anchor)) => {
+                // The automatic task fades in over `posture.ramp` after engaging, so the arm
+                // never jumps into the null-space motion.
+                let ramp = self.config.posture.ramp;
+                let fade = ((self.time - self.engaged_at) / ramp).clamp(0.0, 1.0);
+                let posture = self.posture.map(|p| Posture {
+                    limit_gain: p.limit_gain * fade,
+                    preferred_gain: p.preferred_gain * fade,
+                    ..p
+                });
                 let step = end_effector::step(
                     self.arm(),
                     &inp.right,
@@ -320,9 +351,12 @@ impl Teleop {
                     &self.config.end_effector,
                     self.config.limit_policy,
                     &self.damping,
+                    posture.as_ref(),
                     dt,
                 );
-                self.finish_step(Mode::EndEffector, step, 0.0, 0.0)
+                let mut out = self.finish_step(Mode::EndEffector, step, 0.0, 0.0);
+                out.posture_active = self.posture.is_some();
+                out
             }
             (Mode::NullSpace, Some(anchor)) => {
                 let (step, twist, direction) = null_space::step(
@@ -417,6 +451,7 @@ impl Teleop {
             feedback,
             time: self.time,
             input_seq: self.last_seq,
+            posture_active: false,
         }
     }
 

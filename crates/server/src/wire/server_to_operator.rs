@@ -73,7 +73,7 @@ pub struct RobotStateMsg {
     pub has_owner: u32,
     /// Inputs refused this cycle because another client owns control.
     pub refused_inputs: u32,
-    /// Bit mask: [`RobotStateMsg::RECORDING_FAILED`].
+    /// Bit mask: [`RobotStateMsg::RECORDING_FAILED`], [`RobotStateMsg::POSTURE_ACTIVE`].
     pub flags: u32,
     /// The backend's fault this cycle (0 none; `BackendError::code`).
     pub fault: u32,
@@ -127,6 +127,8 @@ fn array(v: &JointVector) -> [f64; MAX_JOINTS] {
 impl RobotStateMsg {
     /// `flags` bit: writing the recording failed (the loop goes on without it).
     pub const RECORDING_FAILED: u32 = 1;
+    /// `flags` bit: the automatic null-space task (`teleop.posture`) moved the arm this cycle.
+    pub const POSTURE_ACTIVE: u32 = 2;
 
     /// The state message of one cycle.
     pub fn new(
@@ -170,6 +172,10 @@ impl RobotStateMsg {
             refused_inputs: stats.refused_inputs,
             flags: if stats.recording_failed {
                 Self::RECORDING_FAILED
+            } else {
+                0
+            } | if out.posture_active {
+                Self::POSTURE_ACTIVE
             } else {
                 0
             },
