@@ -53,7 +53,9 @@ fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
     assert_eq!(c[1]["completed"], true);
     assert!(c[1]["completion_time"].as_f64().unwrap() > 0.0);
     let rec = &summary["recording"];
-    let cycles = c[0]["cycles"].as_u64().unwrap() + c[1]["cycles"].as_u64().unwrap();
+    assert_eq!(c.len(), 3, "the thesis' two conditions and the posture run");
+    assert_eq!(c[2]["condition"], "end_effector_with_posture");
+    let cycles: u64 = c.iter().map(|c| c["cycles"].as_u64().unwrap()).sum();
     assert_eq!(rec["state"].as_u64().unwrap(), cycles);
     assert_eq!(rec["dropped"].as_u64().unwrap(), 0);
     let bytes = std::fs::read(&mcap).unwrap();
