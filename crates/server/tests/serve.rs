@@ -948,8 +948,9 @@ fn after_sigstop_and_sigcont_the_robot_gets_no_catch_up_burst_and_the_arm_holds(
         statuses.contains(&(StatusCode::LoopStalled as u32)),
         "the stall is reported: {stdout}"
     );
-    // On the robot's wall clock no joint ever moves faster than its limit (within the robot's
-    // own sampling jitter): no burst after SIGCONT.
+    // On the robot's wall clock no joint moves faster than its limit, up to the sampling: in a
+    // robot period the server may have sent two commands (each at most one period's motion), so
+    // the bound is 2× plus jitter; the burst this guards against was 99×.
     let chain = Chain::iiwa7();
     let mut worst: f64 = 0.0;
     for w in samples.windows(2) {
@@ -960,7 +961,7 @@ fn after_sigstop_and_sigcont_the_robot_gets_no_catch_up_burst_and_the_arm_holds(
         }
     }
     assert!(
-        worst <= 2.0,
+        worst <= 3.0,
         "a joint moved at {worst:.1}× its velocity limit on the wall clock"
     );
 }
