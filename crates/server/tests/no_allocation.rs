@@ -63,3 +63,38 @@ fn teleop_step_does_not_allocate() {
         );
     }
 }
+
+#[test]
+fn a_cycle_with_two_clients_a_stall_and_the_posture_task_does_not_allocate() {
+    use selfmotion_server::wire::OperatorInputMsg;
+    use selfmotion_server::{CycleStats, Pacer};
+    let mut config = TeleopConfig::default();
+    config.posture.enabled = true;
+    let chain = Chain::iiwa7();
+    let mut cycle = selfmotion_server::Cycle::new(
+        Teleop::new(chain.clone(), config).unwrap(),
+        Box::new(selfmotion_server::robot::KinematicBackend::new(&chain, &Q0)),
+    );
+    let mut pacer = Pacer::new(DT, 5);
+    let mut inputs = Vec::with_capacity(4);
+    let before = allocations();
+    let mut now = 0.0;
+    for seq in 1..3000u64 {
+        now += if seq == 1500 { 0.5 } else { DT };
+        let s = seq as f64 * 1e-4;
+        let a = input(
+            seq,
+            right_hand([0.3 + s, 0.0, 1.0], 1.0),
+            Hand::ABSENT,
+            None,
+        );
+        let b = input(seq, right_hand([0.5, 0.2, 1.0], 1.0), Hand::ABSENT, None);
+        inputs.clear();
+        inputs.push(OperatorInputMsg::from_input(&a, 1));
+        inputs.push(OperatorInputMsg::from_input(&b, 2));
+        let tick = pacer.tick(now);
+        cycle.run(&inputs, tick, CycleStats::default(), &mut ());
+    }
+    let after = allocations();
+    assert_eq!(after - before, 0, "{} allocations", after - before);
+}
