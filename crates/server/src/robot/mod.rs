@@ -9,6 +9,8 @@
 //!   through an [`ExternalLink`] (iceoryx2 in the server).
 
 mod external;
+#[cfg(feature = "fri")]
+pub mod fri;
 mod kinematic;
 #[cfg(feature = "sim")]
 mod rapier;
