@@ -247,3 +247,59 @@ fn decoding_and_encoding_a_session_does_not_allocate_after_the_first_cycle() {
     }
     assert_eq!(allocations() - before, 0);
 }
+
+/// D×7 of the facts: `09` + the little-endian double, for q = [0, .5, −.5, 1, −1, 2, .25].
+const D7: &str = "09 0000000000000000 09 000000000000e03f 09 000000000000e0bf 09 000000000000f03f \
+                  09 000000000000f0bf 09 0000000000000040 09 000000000000d03f";
+const Q: [f64; 7] = [0.0, 0.5, -0.5, 1.0, -1.0, 2.0, 0.25];
+
+#[test]
+fn a_joint_command_is_byte_identical_to_the_sdk_vector() {
+    let command = FriCommandMessage {
+        header: MessageHeader {
+            message_identifier: COMMAND_ID,
+            sequence_counter: 5,
+            reflected_sequence_counter: 7,
+        },
+        command_data: Some(MessageCommandData {
+            joint_position: Some(JointValues { value: Q.to_vec() }),
+            ..Default::default()
+        }),
+    };
+    let expected = hex(&format!(
+        "4d0000000a080881800d1005180712410a3f {D7} 757ee44b"
+    ));
+    assert_eq!(expected.len(), 85);
+    let mut out = [0u8; 256];
+    let n = encode_command(&command, Framing::Framed, &mut out).unwrap();
+    assert_eq!(&out[..n], expected.as_slice());
+    // 1.x: the same payload without the length and the CRC.
+    let n = encode_command(&command, Framing::Bare, &mut out).unwrap();
+    assert_eq!(&out[..n], &expected[4..81]);
+}
+
+#[test]
+fn the_sdk_monitoring_vector_decodes() {
+    use selfmotion_server::robot::fri::proto::{DriveState, OperationMode};
+    let bytes = hex(&format!(
+        "7e0000000a0908c2a29101106418051216080710002802280228022802280228022802300238001a4f0a3f \
+         {D7} 7a0c0880e2cfaa061080cab5ee0122080802100318052001c35a7ab0"
+    ));
+    assert_eq!(bytes.len(), 134);
+    assert_eq!(detect_framing(&bytes), Some(Framing::Framed));
+    let mut m = FriMonitoringMessage::default();
+    decode_monitoring(&bytes, Framing::Framed, &mut m).unwrap();
+    assert_eq!(m.header.sequence_counter, 100);
+    assert_eq!(m.header.reflected_sequence_counter, 5);
+    let c = m.connection_info.unwrap();
+    assert_eq!(c.session_state, FriSessionState::MonitoringReady as i32);
+    assert_eq!(c.quality, FriConnectionQuality::Excellent as i32);
+    assert_eq!((c.send_period, c.receive_multiplier), (Some(5), Some(1)));
+    let r = m.robot_info.as_ref().unwrap();
+    assert_eq!(r.operation_mode, Some(OperationMode::AutomaticMode as i32));
+    assert_eq!(r.drive_state, vec![DriveState::Active as i32; 7]);
+    let d = m.monitor_data.as_ref().unwrap();
+    assert_eq!(joints(&d.measured_joint_position), Some(Q.as_slice()));
+    let ts = d.timestamp.unwrap();
+    assert_eq!((ts.sec, ts.nanosec), (1_700_000_000, 500_000_000));
+}
