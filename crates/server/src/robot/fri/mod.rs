@@ -6,9 +6,12 @@
 //! - [`codec`]: datagrams ⇄ messages — FRI 1.x/2.5 bare payloads and 2.7's length + payload +
 //!   CRC-32 framing, message identifiers, the size limit; allocation-free once warmed up.
 //!
-//! Feature `fri`. The session state machine and `serve --backend fri` build on this.
+//! - [`session`]: what a monitoring message says, and what to answer in each session state.
+//!
+//! Feature `fri`.
 
 pub mod codec;
+pub mod session;
 
 /// The FRI messages (proto2, package `kuka.fri`), generated from `proto/fri.proto`.
 #[allow(missing_docs, clippy::all, clippy::pedantic)]
@@ -20,3 +23,4 @@ pub use codec::{
     COMMAND_ID, CodecError, Framing, MAX_PAYLOAD, MONITORING_ID, decode_command, decode_monitoring,
     detect_framing, encode_command, encode_monitoring, joints, reset_command, reset_monitoring,
 };
+pub use session::{FRI_JOINTS, FriFault, Observation, Session};
