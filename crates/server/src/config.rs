@@ -23,14 +23,17 @@ pub enum BackendKind {
     Kinematic,
     /// Another process, over the joint command / joint state services.
     External,
+    /// A KUKA LBR over FRI (UDP; section `[fri]`), or `selfmotion fri-sim`.
+    Fri,
 }
 
 impl BackendKind {
     /// Every backend, in the order the command line lists them.
-    pub const ALL: [BackendKind; 3] = [
+    pub const ALL: [BackendKind; 4] = [
         BackendKind::Rapier,
         BackendKind::Kinematic,
         BackendKind::External,
+        BackendKind::Fri,
     ];
 
     /// `"rapier"`, `"kinematic"` or `"external"` (as in the TOML and on the command line).
@@ -39,6 +42,7 @@ impl BackendKind {
             BackendKind::Rapier => "rapier",
             BackendKind::Kinematic => "kinematic",
             BackendKind::External => "external",
+            BackendKind::Fri => "fri",
         }
     }
 }
@@ -59,7 +63,7 @@ impl std::str::FromStr for BackendKind {
             .find(|b| b.as_str() == s)
             .ok_or_else(|| ConfigError::InvalidValue {
                 field: "backend",
-                reason: format!("unknown backend `{s}` (rapier, kinematic or external)"),
+                reason: format!("unknown backend `{s}` (rapier, kinematic, external or fri)"),
             })
     }
 }
@@ -132,6 +136,56 @@ impl Default for SimulationConfig {
             ground: true,
             colliders: true,
             braking: 100.0,
+        }
+    }
+}
+
+/// Which FRI framing the cabinet's Sunrise.FRI version uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum FriVersion {
+    /// Taken from the first valid datagram (default).
+    #[default]
+    Auto,
+    /// 1.x and 2.5: bare protobuf payloads.
+    #[serde(rename = "1")]
+    V1,
+    /// 2.7: length prefix, payload, CRC-32.
+    #[serde(rename = "2.7")]
+    V2_7,
+}
+
+/// The KUKA FRI connection, section `[fri]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FriConfig {
+    /// Where the client listens: the port the robot app sends to (default 0.0.0.0:30200).
+    pub bind: String,
+    /// The robot controller's address (its KONI interface); only its datagrams are accepted.
+    /// Empty accepts any sender (default 192.170.10.2, the address used in KUKA's examples and
+    /// lbr-stack's setup guide).
+    pub robot_address: String,
+    /// The framing (default auto).
+    pub version: FriVersion,
+    /// The client command mode; only `joint_position` is implemented.
+    pub command_mode: String,
+    /// No monitoring message for this long holds the arm, s (default 0.05).
+    pub receive_timeout: f64,
+    /// The send period the robot app is set to, ms (default 1; the robot's own value, when it
+    /// sends one, is used for dt).
+    pub send_period_ms: f64,
+}
+
+impl Default for FriConfig {
+    fn default() -> Self {
+        FriConfig {
+            bind: "0.0.0.0:30200".into(),
+            robot_address: "192.170.10.2".into(),
+            version: FriVersion::Auto,
+            command_mode: "joint_position".into(),
+            receive_timeout: 0.05,
+            send_period_ms: 1.0,
         }
     }
 }
@@ -247,6 +301,8 @@ pub struct ServerConfig {
     pub services: ServiceNames,
     /// Recording.
     pub recording: RecordingConfig,
+    /// KUKA FRI (for `backend = "fri"`).
+    pub fri: FriConfig,
 }
 
 impl ServerConfig {
@@ -321,6 +377,33 @@ impl ServerConfig {
             return Err(ConfigError::InvalidValue {
                 field: "recording",
                 reason: "ring_capacity ≥ 2 and tf_every ≥ 1".into(),
+            });
+        }
+        let f = &self.fri;
+        if f.bind.parse::<std::net::SocketAddr>().is_err() {
+            return Err(ConfigError::InvalidValue {
+                field: "fri.bind",
+                reason: format!("`{}` is not an address:port", f.bind),
+            });
+        }
+        if !f.robot_address.is_empty() && f.robot_address.parse::<std::net::IpAddr>().is_err() {
+            return Err(ConfigError::InvalidValue {
+                field: "fri.robot_address",
+                reason: format!("`{}` is not an IP address", f.robot_address),
+            });
+        }
+        if f.command_mode != "joint_position" {
+            return Err(ConfigError::InvalidValue {
+                field: "fri.command_mode",
+                reason: format!("`{}`: only joint_position is implemented", f.command_mode),
+            });
+        }
+        let timeout_ok = f.receive_timeout.is_finite() && f.receive_timeout > 0.0;
+        let period_ok = f.send_period_ms.is_finite() && (1.0..=10.0).contains(&f.send_period_ms);
+        if !(timeout_ok && period_ok) {
+            return Err(ConfigError::InvalidValue {
+                field: "fri",
+                reason: "receive_timeout must be positive and send_period_ms in 1..10".into(),
             });
         }
         for name in [

@@ -23,8 +23,40 @@ pub fn simulated_backend(
             &config.simulation,
         )?)),
         BackendKind::Kinematic => Some(Box::new(KinematicBackend::new(chain, q0))),
-        BackendKind::External => None,
+        BackendKind::External | BackendKind::Fri => None,
     })
+}
+
+/// The KUKA FRI robot of `[fri]`, bound and waiting for the robot; `q0` is reported until the
+/// robot speaks (nothing is sent before that).
+#[cfg(feature = "fri")]
+pub fn fri_backend(
+    config: &ServerConfig,
+    q0: &[f64],
+) -> Result<crate::robot::fri::FriBackend, BackendError> {
+    use crate::config::FriVersion;
+    use crate::robot::fri::{Framing, FriBackend, FriLink};
+    let f = &config.fri;
+    let link = FriLink {
+        bind: f
+            .bind
+            .parse()
+            .map_err(|_| BackendError::Model(format!("fri.bind `{}`", f.bind)))?,
+        robot: if f.robot_address.is_empty() {
+            None
+        } else {
+            Some(f.robot_address.parse().map_err(|_| {
+                BackendError::Model(format!("fri.robot_address `{}`", f.robot_address))
+            })?)
+        },
+        framing: match f.version {
+            FriVersion::Auto => None,
+            FriVersion::V1 => Some(Framing::Bare),
+            FriVersion::V2_7 => Some(Framing::Framed),
+        },
+        receive_timeout: f.receive_timeout,
+    };
+    FriBackend::bind(link, crate::core::MeasuredState::at_rest(q0))
 }
 
 /// A recorder to `path` with the configured ring, `/tf` rate and metadata, if a path is given.

@@ -6,6 +6,8 @@
 
 pub mod build;
 pub mod demo;
+#[cfg(feature = "fri")]
+pub mod fri_sim;
 pub mod probe;
 pub mod robot_sim;
 pub mod serve;

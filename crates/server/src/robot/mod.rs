@@ -69,6 +69,10 @@ pub enum BackendError {
         /// The position, rad.
         value: f64,
     },
+    /// A KUKA FRI robot cannot be commanded now (session state, quality, safety, drives).
+    #[cfg(feature = "fri")]
+    #[error("FRI: {0}")]
+    Fri(fri::FriFault),
     /// The robot model cannot be simulated (missing inertia, unsupported geometry, …).
     #[error("cannot build the simulation: {0}")]
     Model(String),
@@ -86,6 +90,8 @@ impl BackendError {
             BackendError::DofMismatch { .. } => 6,
             BackendError::OutOfLimits { .. } => 7,
             BackendError::Model(_) => 8,
+            #[cfg(feature = "fri")]
+            BackendError::Fri(f) => 9 + f.code(),
         }
     }
 }
@@ -103,6 +109,18 @@ pub trait Backend {
 
     /// Advances `dt` seconds (one control cycle) and returns the new measured state.
     fn advance(&mut self, dt: f64) -> Result<MeasuredState, BackendError>;
+
+    /// Whether the robot clocks the loop: `advance` waits for the robot's next message, so the
+    /// server must not wait for its own deadline too (KUKA FRI).
+    fn clocked(&self) -> bool {
+        false
+    }
+
+    /// For a clocked robot: the time from its last message's arrival to the reply being sent, s
+    /// (the cycle's compute time as the robot sees it).
+    fn reply_latency(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Checks a command for non-finite values in its first `dof` entries.

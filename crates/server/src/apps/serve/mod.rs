@@ -85,14 +85,26 @@ pub fn serve(
     let node = open_node()?;
     ignore_stray_signals();
     let mut ports = ServerPorts::open(&node, names, config.loop_.max_inputs_per_cycle)?;
-    let backend: Box<dyn Backend> = match simulated_backend(config, &chain, &q0)? {
-        Some(simulated) => simulated,
-        None => Box::new(ExternalBackend::new(
+    let backend: Box<dyn Backend> = match (simulated_backend(config, &chain, &q0)?, config.backend)
+    {
+        (Some(simulated), _) => simulated,
+        #[cfg(feature = "fri")]
+        (None, crate::config::BackendKind::Fri) => {
+            Box::new(super::build::fri_backend(config, &q0)?)
+        }
+        (None, _) => Box::new(ExternalBackend::new(
             RobotLinkPorts::open(&node, names)?,
             &chain,
             MeasuredState::at_rest(&q0),
             config.loop_.external_timeout,
         )),
+    };
+    // A robot that clocks the loop (FRI) sets the period; the server does not wait on its own.
+    let clocked = backend.clocked();
+    let dt = if clocked {
+        config.fri.send_period_ms * 1e-3
+    } else {
+        dt
     };
     let mut recorder = start_recorder(config, record, &chain)?;
     let mut cycle = Cycle::new(Teleop::new(chain.clone(), config.teleop.clone())?, backend);
@@ -118,7 +130,13 @@ pub fn serve(
         recording: recorder.as_ref().map(Recorder::failure_handle),
     });
     let budget = config.loop_.overrun_budget_us * 1e-6;
-    let mut pacer = Pacer::new(dt, config.loop_.max_missed_periods);
+    // A robot-clocked loop does not stall on its own: a silent robot is a backend fault.
+    let max_missed = if clocked {
+        u64::MAX
+    } else {
+        config.loop_.max_missed_periods
+    };
+    let mut pacer = Pacer::new(dt, max_missed);
     let start = Instant::now();
     let mut stats = CycleStats::default();
     let mut summary = ServeSummary::default();
@@ -126,12 +144,22 @@ pub fn serve(
     // Every input of a cycle, in arrival order (preallocated: the loop never allocates).
     let mut inputs: Vec<OperatorInputMsg> = Vec::with_capacity(config.loop_.max_inputs_per_cycle);
     loop {
-        if !wait_until(&node, start + Duration::from_secs_f64(pacer.deadline())) {
+        let wake = if clocked {
+            // The backend's advance waits for the robot; only look for a termination request.
+            Instant::now()
+        } else {
+            start + Duration::from_secs_f64(pacer.deadline())
+        };
+        if !wait_until(&node, wake) {
             break;
         }
         let woke = Instant::now();
         let now = (woke - start).as_secs_f64();
-        stats.period_error = (now - pacer.deadline()).max(0.0);
+        stats.period_error = if clocked {
+            0.0
+        } else {
+            (now - pacer.deadline()).max(0.0)
+        };
         let tick = pacer.tick(now);
         summary.late_cycles += u64::from(tick.missed > 0);
         summary.stalls += u64::from(tick.stalled);
@@ -154,7 +182,12 @@ pub fn serve(
         let (mode, status) = (report.output.mode, report.output.status.code);
         let owner = cycle.owner();
         let fault = cycle.last().backend_error.clone();
-        let compute = woke.elapsed().as_secs_f64();
+        // A clocked robot's cycle runs from its message's arrival to the reply.
+        let compute = if clocked {
+            cycle.backend().reply_latency().unwrap_or(0.0)
+        } else {
+            woke.elapsed().as_secs_f64()
+        };
         stats.compute_time = compute;
         if compute > budget {
             stats.overruns += 1;

@@ -11,6 +11,7 @@
 mod common;
 mod console;
 mod demo;
+mod fri_sim;
 mod info;
 mod probe;
 mod robot_sim;
@@ -38,6 +39,7 @@ enum Command {
     Console(console::Args),
     Probe(probe::Args),
     RobotSim(robot_sim::Args),
+    FriSim(fri_sim::Args),
     Info(info::Args),
 }
 
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Console(args) => console::run(args),
         Command::Probe(args) => probe::run(args),
         Command::RobotSim(args) => robot_sim::run(args),
+        Command::FriSim(args) => fri_sim::run(args),
         Command::Info(args) => info::run(args),
     };
     match result {

@@ -10,6 +10,7 @@
 //!
 //! Feature `fri`.
 
+pub mod backend;
 pub mod codec;
 pub mod session;
 
@@ -19,6 +20,7 @@ pub mod proto {
     include!(concat!(env!("OUT_DIR"), "/kuka.fri.rs"));
 }
 
+pub use backend::{FriBackend, FriLink};
 pub use codec::{
     COMMAND_ID, CodecError, Framing, MAX_PAYLOAD, MONITORING_ID, decode_command, decode_monitoring,
     detect_framing, encode_command, encode_monitoring, joints, reset_command, reset_monitoring,

@@ -44,6 +44,18 @@ pub enum FriFault {
 }
 
 impl FriFault {
+    /// The fault's number, added to 9 in the state message's `fault` field.
+    pub fn code(self) -> u32 {
+        match self {
+            FriFault::NotCommanding(_) => 0,
+            FriFault::Quality(_) => 1,
+            FriFault::SafetyStop(_) => 2,
+            FriFault::DrivesNotActive => 3,
+            FriFault::MissingJoints => 4,
+            FriFault::Stale => 5,
+        }
+    }
+
     /// A short name for status lines and logs.
     pub fn as_str(self) -> &'static str {
         match self {

@@ -1,0 +1,395 @@
+//! `selfmotion fri-sim`: a simulated KUKA controller — the robot side of FRI over UDP, for
+//! rehearsing `serve --backend fri` before the robot, and for the tests.
+//!
+//! Every send period it sends a monitoring message to the client and reads the client's replies.
+//! It runs the controller's session state machine (IDLE → MONITORING_WAIT → MONITORING_READY →
+//! COMMANDING_WAIT → COMMANDING_ACTIVE) and judges connection quality from the replies with the
+//! model of the facts file (§4: the share r of the last 100 expected replies that arrived before
+//! the next send — EXCELLENT r ≥ 0.99 and mean round trip ≤ T/2, GOOD r ≥ 0.95, FAIR r ≥ 0.8,
+//! else POOR; this model is ours, KUKA's thresholds are unknown). Below GOOD, READY falls back to
+//! WAIT and an overlay motion aborts to READY. In COMMANDING_WAIT it waits for an exact echo of
+//! its interpolator setpoint. In COMMANDING_ACTIVE it applies the client's joint positions to a
+//! kinematic or rapier arm — after its own checks, as a cabinet does: a step beyond the velocity
+//! limits, a target outside the limits or a non-finite value aborts the motion (the command is
+//! not applied). Packet loss, latency and jitter can be injected; an E-stop window can be
+//! scheduled.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use selfmotion_kinematics::{Chain, JointVector, joint_vector};
+use thiserror::Error;
+
+use super::build::simulated_backend;
+use crate::config::ServerConfig;
+use crate::robot::BackendError;
+use crate::robot::fri::proto::{
+    ClientCommandMode, ConnectionInfo, ControlMode, DriveState, FriCommandMessage,
+    FriConnectionQuality, FriMonitoringMessage, FriSessionState, JointValues, MessageHeader,
+    MessageIpoData, MessageMonitorData, OperationMode, OverlayType, RobotInfo, SafetyState,
+    TimeStamp,
+};
+use crate::robot::fri::{Framing, MONITORING_ID, decode_command, encode_monitoring, joints};
+
+/// How the simulated controller behaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FriSimOptions {
+    /// The client's address (where `serve --backend fri` listens).
+    pub client: SocketAddr,
+    /// The controller's own address (default 127.0.0.1:0, any free port).
+    pub bind: SocketAddr,
+    /// Send period, ms (1–10).
+    pub period_ms: u32,
+    /// Framing: bare (FRI 1.x, 2.5) or framed (2.7).
+    pub framing: Framing,
+    /// Probability that a datagram (either way) is lost, 0..1.
+    pub loss: f64,
+    /// Added latency of the client's replies, ms.
+    pub latency_ms: f64,
+    /// Uniform jitter on top of the latency, ± ms.
+    pub jitter_ms: f64,
+    /// An E-stop (safety stop 0) from this time on, s.
+    pub estop_at: Option<f64>,
+    /// How long the E-stop lasts, s.
+    pub estop_for: f64,
+    /// Stop after this long (default: until SIGINT/SIGTERM).
+    pub duration: Option<Duration>,
+    /// Random seed for loss and jitter.
+    pub seed: u64,
+}
+
+/// Why the simulated controller could not run.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum FriSimError {
+    /// Bad configuration or options.
+    #[error("{0}")]
+    Invalid(String),
+    /// The arm could not be built.
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+    /// The socket failed.
+    #[error("UDP: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// What the simulated controller saw.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FriSimSummary {
+    /// Monitoring messages sent.
+    pub sent: u64,
+    /// Replies received in time.
+    pub replies: u64,
+    /// Commands refused by the controller's checks (each aborted the motion).
+    pub rejected: u64,
+    /// Times the session entered COMMANDING_ACTIVE.
+    pub activations: u64,
+    /// The session state at the end.
+    pub final_state: String,
+}
+
+impl std::fmt::Display for FriSimSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "fri-sim: sent {} monitoring messages, {} replies in time, {} commands rejected, {} activations, final state {}",
+            self.sent, self.replies, self.rejected, self.activations, self.final_state
+        )
+    }
+}
+
+fn quality_of(window: &[(bool, f64)], period: f64) -> FriConnectionQuality {
+    if window.is_empty() {
+        return FriConnectionQuality::Poor;
+    }
+    let on_time = window.iter().filter(|(ok, _)| *ok).count();
+    let r = on_time as f64 / window.len() as f64;
+    let mean_rtt = window
+        .iter()
+        .filter(|(ok, _)| *ok)
+        .map(|(_, rtt)| rtt)
+        .sum::<f64>()
+        / on_time.max(1) as f64;
+    if r >= 0.99 && mean_rtt <= period / 2.0 {
+        FriConnectionQuality::Excellent
+    } else if r >= 0.95 {
+        FriConnectionQuality::Good
+    } else if r >= 0.8 {
+        FriConnectionQuality::Fair
+    } else {
+        FriConnectionQuality::Poor
+    }
+}
+
+/// Runs the simulated controller with the arm `config` describes (`backend` kinematic or
+/// rapier, start pose) until SIGINT/SIGTERM or `options.duration`.
+pub fn fri_sim(
+    config: &ServerConfig,
+    options: &FriSimOptions,
+) -> Result<FriSimSummary, FriSimError> {
+    if !(1..=10).contains(&options.period_ms) {
+        return Err(FriSimError::Invalid(
+            "the send period must be 1..10 ms".into(),
+        ));
+    }
+    if !(options.loss.is_finite() && (0.0..=1.0).contains(&options.loss)) {
+        return Err(FriSimError::Invalid("loss must lie in 0..1".into()));
+    }
+    if !(options.latency_ms >= 0.0 && options.jitter_ms >= 0.0) {
+        return Err(FriSimError::Invalid(
+            "latency and jitter must be non-negative".into(),
+        ));
+    }
+    let chain: Chain = config
+        .chain()
+        .map_err(|e| FriSimError::Invalid(e.to_string()))?;
+    if chain.dof() != 7 {
+        return Err(FriSimError::Invalid("FRI drives a 7-joint LBR".into()));
+    }
+    let q0 = config
+        .q_start(&chain)
+        .map_err(|e| FriSimError::Invalid(e.to_string()))?;
+    let period = f64::from(options.period_ms) * 1e-3;
+    let mut sim_config = config.clone();
+    sim_config.loop_.rate_hz = 1.0 / period;
+    let mut arm = simulated_backend(&sim_config, &chain, &q0)?.ok_or_else(|| {
+        FriSimError::Invalid("fri-sim simulates the arm: rapier or kinematic".into())
+    })?;
+    let socket = UdpSocket::bind(options.bind)?;
+    // Polled: socket timeouts tick in jiffies (4 ms on many kernels), far coarser than a period.
+    socket.set_nonblocking(true)?;
+    super::signals::handle_termination();
+    let mut rng = fastrand::Rng::with_seed(options.seed);
+    let velocity = joint_vector(chain.velocity_limits());
+    let (lower, upper) = (joint_vector(chain.lower()), joint_vector(chain.upper()));
+
+    let mut summary = FriSimSummary::default();
+    let mut state = FriSessionState::Idle;
+    let mut since_state = 0.0f64;
+    let mut seq = 0u32;
+    let mut last_client_seq = 0u32;
+    // Sent messages waiting for their reply: (sequence, sent at).
+    let mut outstanding: Vec<(u32, Instant)> = Vec::with_capacity(16);
+    let mut window: Vec<(bool, f64)> = Vec::with_capacity(100);
+    let mut ipo: JointVector = arm.state().q;
+    let mut rx = [0u8; 2048];
+    let mut tx = [0u8; 2048];
+    let mut command = FriCommandMessage::default();
+    let mut latest_command: Option<JointVector> = None;
+    let start = Instant::now();
+    let mut next = start;
+    loop {
+        let t = start.elapsed().as_secs_f64();
+        if super::signals::stop_requested()
+            || options.duration.is_some_and(|d| start.elapsed() >= d)
+        {
+            break;
+        }
+        let now = Instant::now();
+        // Messages never answered count as missed.
+        outstanding.retain(|(s, sent_at)| {
+            let expired = now.duration_since(*sent_at).as_secs_f64() > 2.0 * period && *s != seq;
+            if expired {
+                if window.len() == 100 {
+                    window.remove(0);
+                }
+                window.push((false, 2.0 * period));
+            }
+            !expired
+        });
+        let quality = quality_of(&window, period);
+        let estop = options
+            .estop_at
+            .is_some_and(|at| t >= at && t < at + options.estop_for);
+        let good = quality as i32 >= FriConnectionQuality::Good as i32 && window.len() >= 20;
+
+        // The controller's session state machine.
+        since_state += period;
+        let before = state;
+        state = match state {
+            FriSessionState::Idle if t >= 0.05 => FriSessionState::MonitoringWait,
+            FriSessionState::MonitoringWait if good => FriSessionState::MonitoringReady,
+            FriSessionState::MonitoringReady if !good => FriSessionState::MonitoringWait,
+            FriSessionState::MonitoringReady if since_state >= 0.1 && !estop => {
+                FriSessionState::CommandingWait
+            }
+            FriSessionState::CommandingWait | FriSessionState::CommandingActive
+                if !good || estop =>
+            {
+                FriSessionState::MonitoringReady
+            }
+            FriSessionState::CommandingWait
+                if latest_command.is_some_and(|c| (c - ipo).amax() < 1e-9) =>
+            {
+                summary.activations += 1;
+                FriSessionState::CommandingActive
+            }
+            s => s,
+        };
+        if state != before {
+            since_state = 0.0;
+        }
+        // In ACTIVE: the client's command, after the controller's own checks.
+        if state == FriSessionState::CommandingActive {
+            if let Some(c) = latest_command.take() {
+                let bad = (0..7).any(|i| {
+                    !c[i].is_finite()
+                        || c[i] < lower[i]
+                        || c[i] > upper[i]
+                        || (c[i] - ipo[i]).abs() > velocity[i] * period * 1.1
+                });
+                if bad {
+                    summary.rejected += 1;
+                    eprintln!(
+                        "fri-sim: t={t:.3}s command rejected (a step beyond the velocity limits, a joint outside its limits or not a number): motion aborted"
+                    );
+                    state = FriSessionState::MonitoringReady;
+                    since_state = 0.0;
+                } else {
+                    ipo = c;
+                }
+            }
+        } else if state != FriSessionState::CommandingWait {
+            ipo = arm.state().q;
+        }
+        if !estop {
+            arm.command(&ipo)?;
+        }
+        let measured = arm.advance(period)?;
+
+        // The monitoring message, through the network.
+        seq = seq.wrapping_add(1);
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        let commanding = matches!(
+            state,
+            FriSessionState::CommandingWait | FriSessionState::CommandingActive
+        );
+        let message = FriMonitoringMessage {
+            header: MessageHeader {
+                message_identifier: MONITORING_ID,
+                sequence_counter: seq,
+                reflected_sequence_counter: last_client_seq,
+            },
+            robot_info: Some(RobotInfo {
+                number_of_joints: Some(7),
+                safety_state: Some(if estop {
+                    SafetyState::SafetyStopLevel0 as i32
+                } else {
+                    SafetyState::NormalOperation as i32
+                }),
+                drive_state: vec![DriveState::Active as i32; 7],
+                operation_mode: Some(OperationMode::AutomaticMode as i32),
+                control_mode: Some(ControlMode::PositionControlmode as i32),
+            }),
+            monitor_data: Some(MessageMonitorData {
+                measured_joint_position: Some(JointValues {
+                    value: measured.q.as_slice()[..7].to_vec(),
+                }),
+                measured_torque: Some(JointValues {
+                    value: vec![0.0; 7],
+                }),
+                external_torque: Some(JointValues {
+                    value: vec![0.0; 7],
+                }),
+                timestamp: Some(TimeStamp {
+                    sec: stamp.as_secs() as u32,
+                    nanosec: stamp.subsec_nanos(),
+                }),
+                ..Default::default()
+            }),
+            connection_info: Some(ConnectionInfo {
+                session_state: state as i32,
+                quality: quality as i32,
+                send_period: Some(options.period_ms),
+                receive_multiplier: Some(1),
+            }),
+            ipo_data: Some(MessageIpoData {
+                joint_position: commanding.then(|| JointValues {
+                    value: ipo.as_slice()[..7].to_vec(),
+                }),
+                client_command_mode: Some(ClientCommandMode::JointPosition as i32),
+                overlay_type: Some(if commanding {
+                    OverlayType::Joint as i32
+                } else {
+                    OverlayType::NoOverlay as i32
+                }),
+                tracking_performance: Some(if state == FriSessionState::CommandingActive {
+                    1.0
+                } else {
+                    0.0
+                }),
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let n = encode_monitoring(&message, options.framing, &mut tx)
+            .map_err(|e| FriSimError::Invalid(e.to_string()))?;
+        if rng.f64() >= options.loss {
+            let _ = socket.send_to(&tx[..n], options.client);
+        }
+        summary.sent += 1;
+        if state != FriSessionState::Idle {
+            outstanding.push((seq, Instant::now()));
+        }
+        next += Duration::from_secs_f64(period);
+        if next < Instant::now() {
+            next = Instant::now();
+        }
+        // Until the next send: the client's replies, through the network (loss, latency), each
+        // judged on time (the reply to this message, within the period) or late.
+        loop {
+            let now = Instant::now();
+            if now >= next {
+                break;
+            }
+            let n = match socket.recv_from(&mut rx) {
+                Ok((n, _)) => n,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::Interrupted
+                    ) =>
+                {
+                    std::thread::sleep((next - now).min(Duration::from_micros(50)));
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            if rng.f64() < options.loss {
+                continue;
+            }
+            if decode_command(&rx[..n], options.framing, &mut command).is_err() {
+                continue;
+            }
+            let delay = (options.latency_ms + options.jitter_ms * (2.0 * rng.f64() - 1.0)).max(0.0);
+            let arrived = Instant::now() + Duration::from_secs_f64(delay * 1e-3);
+            last_client_seq = command.header.sequence_counter;
+            let answered = command.header.reflected_sequence_counter;
+            let Some(i) = outstanding.iter().position(|(s, _)| *s == answered) else {
+                continue;
+            };
+            let (_, sent_at) = outstanding.swap_remove(i);
+            let rtt = arrived.saturating_duration_since(sent_at).as_secs_f64();
+            let on_time = answered == seq && rtt <= period;
+            if window.len() == 100 {
+                window.remove(0);
+            }
+            window.push((on_time, rtt));
+            if on_time {
+                summary.replies += 1;
+                latest_command = command
+                    .command_data
+                    .as_ref()
+                    .and_then(|d| joints(&d.joint_position))
+                    .filter(|q| q.len() == 7)
+                    .map(joint_vector);
+            }
+        }
+    }
+    summary.final_state = format!("{state:?}");
+    Ok(summary)
+}

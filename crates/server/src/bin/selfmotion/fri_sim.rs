@@ -1,0 +1,91 @@
+//! `selfmotion fri-sim`: a simulated KUKA controller speaking FRI, for `serve --backend fri`.
+
+use std::path::PathBuf;
+
+use selfmotion_server::apps::fri_sim::{FriSimOptions, fri_sim};
+use selfmotion_server::config::BackendKind;
+use selfmotion_server::robot::fri::Framing;
+
+use crate::common::{backend, duration, load_config};
+
+/// Run a simulated KUKA controller (the robot side of FRI over UDP) for `serve --backend fri`:
+/// its session state machine, connection quality from the client's replies, injected loss,
+/// latency and jitter, and the controller's own command checks.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Configuration file (TOML): the robot and its start pose; `[fri] bind` is where the
+    /// client listens (the simulator sends there unless `--client` says otherwise).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// The client's address (default: `[fri] bind` of the configuration, on 127.0.0.1).
+    #[arg(long)]
+    client: Option<std::net::SocketAddr>,
+    /// The simulated arm: kinematic (default) or rapier.
+    #[arg(long, value_parser = backend)]
+    backend: Option<BackendKind>,
+    /// Send period, ms (1–10).
+    #[arg(long, default_value_t = 1)]
+    period_ms: u32,
+    /// FRI version of the framing: 1 (bare, also 2.5) or 2.7 (length + CRC).
+    #[arg(long, default_value = "2.7")]
+    version: String,
+    /// Probability that a datagram is lost, each way (0..1).
+    #[arg(long, default_value_t = 0.0)]
+    loss: f64,
+    /// Added latency of the client's replies, ms.
+    #[arg(long, default_value_t = 0.0)]
+    latency_ms: f64,
+    /// Jitter on the latency, ± ms.
+    #[arg(long, default_value_t = 0.0)]
+    jitter_ms: f64,
+    /// Trigger an E-stop (safety stop 0) at this time, s.
+    #[arg(long)]
+    estop_at: Option<f64>,
+    /// How long the E-stop lasts, s.
+    #[arg(long, default_value_t = 1.0)]
+    estop_for: f64,
+    /// Random seed for loss and jitter.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+/// Runs the simulated controller and prints its summary.
+pub fn run(args: Args) -> Result<(), String> {
+    let mut c = load_config(args.config.as_ref())?;
+    c.backend = args.backend.unwrap_or(BackendKind::Kinematic);
+    let framing = match args.version.as_str() {
+        "1" | "1.x" | "2.5" => Framing::Bare,
+        "2.7" => Framing::Framed,
+        v => return Err(format!("--version {v}: use 1 (also 2.5) or 2.7")),
+    };
+    let client = match args.client {
+        Some(a) => a,
+        None => {
+            let bind: std::net::SocketAddr = c.fri.bind.parse().map_err(|_| "fri.bind")?;
+            std::net::SocketAddr::from(([127, 0, 0, 1], bind.port()))
+        }
+    };
+    let options = FriSimOptions {
+        client,
+        bind: std::net::SocketAddr::from(([127, 0, 0, 1], 0)),
+        period_ms: args.period_ms,
+        framing,
+        loss: args.loss,
+        latency_ms: args.latency_ms,
+        jitter_ms: args.jitter_ms,
+        estop_at: args.estop_at,
+        estop_for: args.estop_for,
+        duration: duration(args.duration)?,
+        seed: args.seed,
+    };
+    println!(
+        "fri-sim: {} arm, {} ms, {:?} framing, sending to {client}",
+        c.backend, args.period_ms, framing
+    );
+    let summary = fri_sim(&c, &options).map_err(|e| e.to_string())?;
+    println!("{summary}");
+    Ok(())
+}
