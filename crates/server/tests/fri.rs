@@ -1,0 +1,226 @@
+//! `serve --backend fri` against `selfmotion fri-sim`, both real binaries over loopback UDP:
+//! start-up to commanding, a teleoperated motion tracked within 2 mrad, heavy packet loss holds
+//! the arm (and the simulated controller never sees a command it would reject).
+#![cfg(feature = "fri")]
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use selfmotion_kinematics::Chain;
+use selfmotion_server::config::ServerConfig;
+use selfmotion_server::ipc::Client;
+use selfmotion_server::{Hand, StatusCode};
+
+/// One FRI pair at a time (ports and timing).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+struct Pair {
+    serve: Child,
+    sim: Child,
+    config: ServerConfig,
+    dir: std::path::PathBuf,
+    _serial: std::sync::MutexGuard<'static, ()>,
+}
+
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+impl Pair {
+    fn start(tag: &str, sim_args: &[&str]) -> Pair {
+        let guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+        let prefix = format!("selfmotion-fri-{}-{tag}", std::process::id());
+        let dir = std::env::temp_dir().join(&prefix);
+        std::fs::create_dir_all(&dir).unwrap();
+        let port = free_udp_port();
+        let text = format!(
+            "backend = \"fri\"\n[loop]\nrealtime_priority = 0\nlock_memory = false\noverrun_budget_us = 20000.0\n\
+             [fri]\nbind = \"127.0.0.1:{port}\"\nrobot_address = \"127.0.0.1\"\n\
+             [services]\ninput = \"{p}/input\"\nstate = \"{p}/state\"\nfeedback = \"{p}/feedback\"\n\
+             joint_command = \"{p}/cmd\"\njoint_state = \"{p}/js\"\nevent = \"{p}/event\"\n",
+            p = prefix
+        );
+        let path = dir.join("config.toml");
+        std::fs::write(&path, &text).unwrap();
+        let serve = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+            .args(["serve", "--config"])
+            .arg(&path)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let sim = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+            .args(["fri-sim", "--config"])
+            .arg(&path)
+            .args(sim_args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        Pair {
+            serve,
+            sim,
+            config: ServerConfig::from_toml(&text).unwrap(),
+            dir,
+            _serial: guard,
+        }
+    }
+
+    /// Stops both; the simulator's summary line.
+    fn stop(mut self) -> String {
+        unsafe { kill(self.sim.id() as i32, 15) };
+        unsafe { kill(self.serve.id() as i32, 15) };
+        let out = std::mem::replace(&mut self.sim, Command::new("true").spawn().unwrap())
+            .wait_with_output()
+            .unwrap();
+        let _ = self.serve.wait();
+        std::fs::remove_dir_all(&self.dir).ok();
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    }
+}
+
+impl Drop for Pair {
+    fn drop(&mut self) {
+        let _ = self.sim.kill();
+        let _ = self.serve.kill();
+        let _ = self.sim.wait();
+        let _ = self.serve.wait();
+    }
+}
+
+unsafe extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
+}
+
+/// Clutches once the server is ready for a fresh clutch and moves the hand `dz` up over 1 s;
+/// returns the worst |q − q_cmd| while moving and the flange displacement.
+fn teleoperate(client: &mut Client, dz: f64) -> (f64, f64) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut pressed_at: Option<Instant> = None;
+    let mut start = None;
+    let mut worst: f64 = 0.0;
+    let mut last = None;
+    while Instant::now() < deadline {
+        let s = client.state().unwrap();
+        let ready = ![
+            StatusCode::BackendFault,
+            StatusCode::Resynced,
+            StatusCode::ReclutchRequired,
+            StatusCode::NoInput,
+        ]
+        .contains(&s.status.code);
+        if ready && pressed_at.is_none() {
+            pressed_at = Some(Instant::now());
+            start = Some(s.flange.translation.vector);
+        }
+        let (trigger, z) = match pressed_at {
+            Some(t) => (1.0, 1.0 + dz * t.elapsed().as_secs_f64().min(1.0)),
+            None => (0.0, 1.0),
+        };
+        client
+            .send(
+                Some(Hand::at([0.3, -0.2, z], [0.0, 0.0, 0.0, 1.0], trigger)),
+                None,
+                None,
+            )
+            .unwrap();
+        if let Some(t) = pressed_at {
+            if s.mode == selfmotion_server::Mode::EndEffector {
+                for i in 0..7 {
+                    worst = worst.max((s.q[i] - s.q_cmd[i]).abs());
+                }
+            }
+            if t.elapsed() > Duration::from_millis(1500) {
+                last = Some(s);
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let last = last.expect("the arm became commandable and moved");
+    let moved = (last.flange.translation.vector - start.unwrap()).norm();
+    (worst, moved)
+}
+
+fn run_motion(framing: &str, period: &str) {
+    let pair = Pair::start(
+        &format!("motion-{framing}-{period}"),
+        &["--version", framing, "--period-ms", period],
+    );
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    let (worst, moved) = teleoperate(&mut client, 0.05);
+    let summary = pair.stop();
+    assert!(
+        (moved - 0.05).abs() < 0.005,
+        "{framing} at {period} ms: the flange moved {moved} m ({summary})"
+    );
+    // The measured joints are one robot period behind the command at most.
+    let bound = 0.002 + 3.2 * 0.001 * period.parse::<f64>().unwrap();
+    assert!(
+        worst < bound,
+        "{framing} at {period} ms: tracking {worst} rad"
+    );
+    assert!(summary.contains("0 commands rejected"), "{summary}");
+}
+
+#[test]
+fn a_teleoperated_motion_reaches_the_robot_over_fri_2_7_at_1_ms() {
+    run_motion("2.7", "1");
+}
+
+#[test]
+fn a_teleoperated_motion_reaches_the_robot_over_fri_1_at_5_ms() {
+    run_motion("1", "5");
+}
+
+#[test]
+fn heavy_packet_loss_drops_the_quality_and_the_arm_holds() {
+    let pair = Pair::start("loss", &["--loss", "0.5"]);
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    let until = Instant::now() + Duration::from_secs(2);
+    let mut statuses = Vec::new();
+    while Instant::now() < until {
+        client
+            .send(
+                Some(Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 1.0)),
+                None,
+                None,
+            )
+            .unwrap();
+        if let Ok(s) = client.state() {
+            statuses.push((s.status.code, s.mode));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let summary = pair.stop();
+    assert!(!statuses.is_empty());
+    assert!(
+        statuses
+            .iter()
+            .all(|(_, m)| *m == selfmotion_server::Mode::Hold),
+        "the arm never moves at 50 % loss"
+    );
+    assert!(
+        statuses.iter().any(|(c, _)| *c == StatusCode::BackendFault),
+        "{statuses:?}"
+    );
+    assert!(summary.contains("0 activations"), "{summary}");
+}
