@@ -19,6 +19,7 @@ struct Pair {
     sim: Child,
     config: ServerConfig,
     dir: std::path::PathBuf,
+    path: std::path::PathBuf,
     _serial: std::sync::MutexGuard<'static, ()>,
 }
 
@@ -66,8 +67,23 @@ impl Pair {
             sim,
             config: ServerConfig::from_toml(&text).unwrap(),
             dir,
+            path,
             _serial: guard,
         }
+    }
+
+    /// Kills the simulated controller and starts a new one (a controller restart).
+    fn restart_sim(&mut self, sim_args: &[&str]) {
+        let _ = self.sim.kill();
+        let _ = self.sim.wait();
+        self.sim = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+            .args(["fri-sim", "--config"])
+            .arg(&self.path)
+            .args(sim_args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
     }
 
     /// Stops both; the simulator's summary line.
@@ -223,4 +239,118 @@ fn heavy_packet_loss_drops_the_quality_and_the_arm_holds() {
         "{statuses:?}"
     );
     assert!(summary.contains("0 activations"), "{summary}");
+}
+
+/// Sends the right hand at `position` with `trigger` and returns the newest state's status and mode.
+fn send(
+    client: &mut Client,
+    position: [f64; 3],
+    trigger: f64,
+) -> (StatusCode, selfmotion_server::Mode) {
+    client
+        .send(
+            Some(Hand::at(position, [0.0, 0.0, 0.0, 1.0], trigger)),
+            None,
+            None,
+        )
+        .unwrap();
+    let s = client.state().unwrap();
+    (s.status.code, s.mode)
+}
+
+/// Holds the clutch until the arm is in end-effector mode again (releasing it whenever the
+/// server asks for a fresh clutch); fails after `within`.
+fn clutch_until_moving(client: &mut Client, within: Duration) {
+    let deadline = Instant::now() + within;
+    let mut trigger = 0.0;
+    while Instant::now() < deadline {
+        let (status, mode) = send(client, [0.3, -0.2, 1.0], trigger);
+        if mode == selfmotion_server::Mode::EndEffector {
+            return;
+        }
+        trigger = match status {
+            StatusCode::ReclutchRequired | StatusCode::Resynced | StatusCode::BackendFault => 0.0,
+            _ => 1.0,
+        };
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    panic!("the arm did not become commandable again");
+}
+
+#[test]
+fn an_e_stop_mid_motion_holds_and_commanding_resumes_with_a_fresh_clutch() {
+    let pair = Pair::start("estop", &["--estop-at", "2.5", "--estop-for", "1.0"]);
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    // Keep the clutch through the E-stop window (the simulator's 2.5–3.5 s) and after it.
+    let mut during = Vec::new();
+    let until = Instant::now() + Duration::from_millis(4500);
+    while Instant::now() < until {
+        during.push(send(&mut client, [0.3, -0.2, 1.0], 1.0));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(
+        during
+            .iter()
+            .any(|(c, m)| *c == StatusCode::BackendFault && *m == selfmotion_server::Mode::Hold),
+        "the E-stop holds the arm"
+    );
+    assert!(
+        during
+            .iter()
+            .any(|(c, _)| *c == StatusCode::ReclutchRequired),
+        "after it a held clutch does not move the arm"
+    );
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    let summary = pair.stop();
+    assert!(summary.contains("0 commands rejected"), "{summary}");
+}
+
+#[test]
+fn a_controller_restart_is_survived_with_a_re_sync() {
+    let mut pair = Pair::start("restart", &[]);
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    pair.restart_sim(&[]);
+    let mut saw_fault = false;
+    let until = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < until {
+        saw_fault |= send(&mut client, [0.3, -0.2, 1.0], 1.0).0 == StatusCode::BackendFault;
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(saw_fault, "the restart is a backend fault");
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    pair.stop();
+}
+
+#[test]
+fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject() {
+    let pair = Pair::start("fast", &[]);
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    // 1 m/s back and forth over 20 cm, in 2 mm steps: far faster than the arm may follow.
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(2) {
+        let t = start.elapsed().as_secs_f64();
+        let x = 0.3 + 0.1 * (1.0 - (5.0 * t).cos());
+        send(&mut client, [x, -0.2, 1.0], 1.0);
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let summary = pair.stop();
+    assert!(summary.contains("0 commands rejected"), "{summary}");
 }

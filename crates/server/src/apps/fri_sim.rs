@@ -98,6 +98,25 @@ impl std::fmt::Display for FriSimSummary {
     }
 }
 
+/// Sleeps until `socket` has a datagram or `timeout` passes (ppoll: nanosecond timeouts, where
+/// socket timeouts tick in jiffies).
+fn wait_readable(socket: &UdpSocket, timeout: Duration) {
+    use std::os::fd::AsRawFd;
+    let mut fd = libc::pollfd {
+        fd: socket.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+    unsafe {
+        libc::ppoll(&mut fd, 1, &ts, std::ptr::null());
+    }
+}
+
 fn quality_of(window: &[(bool, f64)], period: f64) -> FriConnectionQuality {
     if window.is_empty() {
         return FriConnectionQuality::Poor;
@@ -156,7 +175,8 @@ pub fn fri_sim(
         FriSimError::Invalid("fri-sim simulates the arm: rapier or kinematic".into())
     })?;
     let socket = UdpSocket::bind(options.bind)?;
-    // Polled: socket timeouts tick in jiffies (4 ms on many kernels), far coarser than a period.
+    // Non-blocking, waited on with ppoll: socket timeouts tick in jiffies (4 ms on many
+    // kernels), far coarser than a period.
     socket.set_nonblocking(true)?;
     super::signals::handle_termination();
     let mut rng = fastrand::Rng::with_seed(options.seed);
@@ -176,6 +196,9 @@ pub fn fri_sim(
     let mut tx = [0u8; 2048];
     let mut command = FriCommandMessage::default();
     let mut latest_command: Option<JointVector> = None;
+    // Periods since a command was last applied: a late or lost reply lets the next one step
+    // that many periods' worth (the controller interpolates across a missed cycle).
+    let mut since_applied = 1u32;
     let start = Instant::now();
     let mut next = start;
     loop {
@@ -232,11 +255,12 @@ pub fn fri_sim(
         // In ACTIVE: the client's command, after the controller's own checks.
         if state == FriSessionState::CommandingActive {
             if let Some(c) = latest_command.take() {
+                let allowed = period * f64::from(since_applied) * 1.1;
                 let bad = (0..7).any(|i| {
                     !c[i].is_finite()
                         || c[i] < lower[i]
                         || c[i] > upper[i]
-                        || (c[i] - ipo[i]).abs() > velocity[i] * period * 1.1
+                        || (c[i] - ipo[i]).abs() > velocity[i] * allowed
                 });
                 if bad {
                     summary.rejected += 1;
@@ -247,8 +271,10 @@ pub fn fri_sim(
                     since_state = 0.0;
                 } else {
                     ipo = c;
+                    since_applied = 0;
                 }
             }
+            since_applied = since_applied.saturating_add(1);
         } else if state != FriSessionState::CommandingWait {
             ipo = arm.state().q;
         }
@@ -354,7 +380,7 @@ pub fn fri_sim(
                             | std::io::ErrorKind::Interrupted
                     ) =>
                 {
-                    std::thread::sleep((next - now).min(Duration::from_micros(50)));
+                    wait_readable(&socket, next - now);
                     continue;
                 }
                 Err(e) => return Err(e.into()),
