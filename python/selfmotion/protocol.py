@@ -100,6 +100,16 @@ class RobotStateMsg(ctypes.Structure):
         ("refused_inputs", ctypes.c_uint32),
         ("flags", ctypes.c_uint32),
         ("fault", ctypes.c_uint32),
+        ("torque", _JOINTS),
+        ("external_torque", _JOINTS),
+        ("has_robot_report", ctypes.c_uint32),
+        ("robot_session", ctypes.c_uint32),
+        ("robot_quality", ctypes.c_uint32),
+        ("robot_safety", ctypes.c_uint32),
+        ("robot_drives_active", ctypes.c_uint32),
+        ("has_redundancy", ctypes.c_uint32),
+        ("robot_tracking", _F64),
+        ("robot_redundancy", _F64),
     ]
 
     @staticmethod

@@ -33,7 +33,7 @@ pub use crate::core::monitor::{
 pub use crate::core::null_space::twist_about_x;
 pub use crate::core::status::{Status, StatusCode};
 pub use crate::core::switcher::{Clutch, Mode, Switcher};
-pub use crate::core::{MAX_PERIOD, MeasuredState, Teleop, TeleopOutput};
+pub use crate::core::{MAX_PERIOD, MeasuredState, RobotReport, Teleop, TeleopOutput};
 pub use crate::cycle::{Cycle, CycleReport, CycleSink, CycleStats, Pacer, Tick};
 pub use crate::study::scenario::{Scenario, ScenarioError, THESIS_SCENARIO};
 pub use crate::study::scripted::{OperatorScript, Strategy, TrialResult, run_trial};

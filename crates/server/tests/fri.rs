@@ -178,6 +178,12 @@ fn run_motion(framing: &str, period: &str) {
     )
     .unwrap();
     let (worst, moved) = teleoperate(&mut client, 0.05);
+    // The robot's own report reaches the state: commanding, quality GOOD or better.
+    let raw = *client.latest_state().unwrap();
+    assert_eq!(raw.has_robot_report, 1);
+    assert_eq!(raw.robot_session, 4, "COMMANDING_ACTIVE");
+    assert!(raw.robot_quality >= 2, "quality {}", raw.robot_quality);
+    assert_eq!((raw.robot_safety, raw.robot_drives_active), (0, 1));
     let summary = pair.stop();
     assert!(
         (moved - 0.05).abs() < 0.005,

@@ -238,6 +238,27 @@ pub fn parse(text: &str, groups: usize) -> Result<PageMessage, MessageError> {
     }
 }
 
+/// The robot's own report (KUKA FRI: session, quality, safety, drives), for the page.
+fn robot_report(state: &RobotStateMsg) -> Option<serde_json::Value> {
+    const SESSIONS: [&str; 5] = [
+        "idle",
+        "monitoring_wait",
+        "monitoring_ready",
+        "commanding_wait",
+        "commanding_active",
+    ];
+    const QUALITIES: [&str; 4] = ["poor", "fair", "good", "excellent"];
+    (state.has_robot_report != 0).then(|| {
+        json!({
+            "session": SESSIONS.get(state.robot_session as usize).copied().unwrap_or("unknown"),
+            "quality": QUALITIES.get(state.robot_quality as usize).copied().unwrap_or("unknown"),
+            "safety_stop": state.robot_safety != 0,
+            "drives_active": state.robot_drives_active != 0,
+            "tracking": state.robot_tracking,
+        })
+    })
+}
+
 /// The `state` message of a cycle: robot state, the newest feedback, and for the controlling page
 /// `ack` — its newest input the state reflects (for the round-trip measurement).
 pub fn state_message(
@@ -282,6 +303,7 @@ pub fn state_message(
         "collision": state.collision != 0,
         "overruns": state.overruns,
         "posture": state.flags & RobotStateMsg::POSTURE_ACTIVE != 0,
+        "robot": robot_report(state),
         "ack": ack,
         "controlled": controlled,
         "feedback": fb,

@@ -15,6 +15,30 @@ pub struct MeasuredState {
     pub collision: bool,
     /// Whether the backend failed this period (an external robot went silent); the core holds.
     pub backend_fault: bool,
+    /// Measured joint torques, N·m (zeros when the backend measures none).
+    pub torque: JointVector,
+    /// External joint torques (measured minus the robot's own), N·m (zeros when unknown).
+    pub external_torque: JointVector,
+    /// The robot's own report of its session and safety, when it gives one (KUKA FRI).
+    pub report: Option<RobotReport>,
+}
+
+/// What a real robot's interface reports about itself each cycle (KUKA FRI's codes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotReport {
+    /// Session state: 0 IDLE, 1 MONITORING_WAIT, 2 MONITORING_READY, 3 COMMANDING_WAIT,
+    /// 4 COMMANDING_ACTIVE.
+    pub session: u8,
+    /// Connection quality: 0 POOR, 1 FAIR, 2 GOOD, 3 EXCELLENT.
+    pub quality: u8,
+    /// Safety: 0 normal operation, 1–3 safety stop levels 0–2.
+    pub safety: u8,
+    /// Whether every drive is active.
+    pub drives_active: bool,
+    /// Tracking performance 0..1 (how fully the robot carries out the commands).
+    pub tracking: f64,
+    /// The redundancy value (FRI 2.x: the A3 angle, rad), when the robot sends one.
+    pub redundancy: Option<f64>,
 }
 
 impl MeasuredState {
@@ -26,6 +50,9 @@ impl MeasuredState {
             t: 0.0,
             collision: false,
             backend_fault: false,
+            torque: JointVector::zeros(),
+            external_torque: JointVector::zeros(),
+            report: None,
         }
     }
 }

@@ -22,7 +22,7 @@ pub mod switcher;
 use nalgebra::IsometryMatrix3;
 use selfmotion_kinematics::{Chain, Damping, JointGroups, JointVector, KinematicsState};
 
-pub use measured::MeasuredState;
+pub use measured::{MeasuredState, RobotReport};
 
 use config::{ConfigError, TeleopConfig};
 use end_effector::{Anchor, Arm, Posture, Step};

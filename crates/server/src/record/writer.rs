@@ -500,6 +500,12 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "refused_inputs",
         "flags",
         "fault",
+        "has_robot_report",
+        "robot_session",
+        "robot_quality",
+        "robot_safety",
+        "robot_drives_active",
+        "has_redundancy",
     ] {
         state_props.push((k, integer.clone()));
     }
@@ -511,6 +517,8 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "direction",
         "period_error",
         "compute_time",
+        "robot_tracking",
+        "robot_redundancy",
     ] {
         state_props.push((k, number.clone()));
     }
@@ -522,6 +530,8 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "flange_orientation",
         "target_position",
         "target_orientation",
+        "torque",
+        "external_torque",
     ] {
         state_props.push((k, numbers.clone()));
     }

@@ -95,7 +95,17 @@ pub fn layouts() -> Vec<MessageLayout> {
                 has_owner,
                 refused_inputs,
                 flags,
-                fault
+                fault,
+                torque,
+                external_torque,
+                has_robot_report,
+                robot_session,
+                robot_quality,
+                robot_safety,
+                robot_drives_active,
+                has_redundancy,
+                robot_tracking,
+                robot_redundancy
             ]
         ),
         layout!(

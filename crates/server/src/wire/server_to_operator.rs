@@ -77,6 +77,26 @@ pub struct RobotStateMsg {
     pub flags: u32,
     /// The backend's fault this cycle (0 none; `BackendError::code`).
     pub fault: u32,
+    /// Measured joint torques, N·m (zeros when not measured).
+    pub torque: [f64; MAX_JOINTS],
+    /// External joint torques, N·m (zeros when unknown).
+    pub external_torque: [f64; MAX_JOINTS],
+    /// 1 when the robot reports its session (KUKA FRI); the `robot_*` fields are valid then.
+    pub has_robot_report: u32,
+    /// FRI session state: 0 IDLE … 4 COMMANDING_ACTIVE.
+    pub robot_session: u32,
+    /// FRI connection quality: 0 POOR, 1 FAIR, 2 GOOD, 3 EXCELLENT.
+    pub robot_quality: u32,
+    /// Safety: 0 normal, 1–3 safety stop levels 0–2.
+    pub robot_safety: u32,
+    /// 1 when every drive is active.
+    pub robot_drives_active: u32,
+    /// 1 when `robot_redundancy` is valid.
+    pub has_redundancy: u32,
+    /// Tracking performance 0..1.
+    pub robot_tracking: f64,
+    /// The redundancy value (FRI 2.x: A3, rad).
+    pub robot_redundancy: f64,
 }
 
 /// Operator feedback (service `selfmotion/feedback`), one per control cycle.
@@ -137,6 +157,7 @@ impl RobotStateMsg {
         dof: usize,
         stats: &CycleStats,
     ) -> Self {
+        let report = measured.report.as_ref();
         let (target_position, target_orientation, has_target) = match &out.target {
             Some(t) => (t.translation.vector.into(), quat(&t.rotation), 1),
             None => ([0.0; 3], [0.0, 0.0, 0.0, 1.0], 0),
@@ -180,6 +201,16 @@ impl RobotStateMsg {
                 0
             },
             fault: stats.fault,
+            torque: array(&measured.torque),
+            external_torque: array(&measured.external_torque),
+            has_robot_report: u32::from(measured.report.is_some()),
+            robot_session: report.map_or(0, |r| u32::from(r.session)),
+            robot_quality: report.map_or(0, |r| u32::from(r.quality)),
+            robot_safety: report.map_or(0, |r| u32::from(r.safety)),
+            robot_drives_active: report.map_or(0, |r| u32::from(r.drives_active)),
+            has_redundancy: u32::from(report.and_then(|r| r.redundancy).is_some()),
+            robot_tracking: report.map_or(0.0, |r| r.tracking),
+            robot_redundancy: report.and_then(|r| r.redundancy).unwrap_or(0.0),
         }
     }
 }

@@ -197,6 +197,16 @@ impl Backend for FriBackend {
             };
         }
         self.state.q = obs.q;
+        self.state.torque = obs.torque;
+        self.state.external_torque = obs.external_torque;
+        self.state.report = Some(crate::core::RobotReport {
+            session: obs.state as u8,
+            quality: obs.quality as u8,
+            safety: obs.safety as u8,
+            drives_active: obs.drives_active,
+            tracking: obs.tracking,
+            redundancy: obs.redundancy,
+        });
         self.state.t += dt;
         self.started = true;
         self.last = Some(obs);

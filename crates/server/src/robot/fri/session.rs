@@ -110,6 +110,8 @@ pub struct Observation {
     pub tracking: f64,
     /// Replies are due every this many messages (≥ 1).
     pub receive_multiplier: u32,
+    /// The measured redundancy value (FRI 2.x: the A3 angle, rad), when sent.
+    pub redundancy: Option<f64>,
 }
 
 impl Observation {
@@ -211,6 +213,10 @@ impl Session {
                 .and_then(|i| i.tracking_performance)
                 .unwrap_or(0.0),
             receive_multiplier: info.receive_multiplier.unwrap_or(1).max(1),
+            redundancy: monitor
+                .and_then(|d| d.measured_redundancy_information)
+                .map(|r| r.value)
+                .filter(|v| v.is_finite()),
         })
     }
 
