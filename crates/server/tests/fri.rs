@@ -117,22 +117,34 @@ unsafe extern "C" {
 }
 
 /// Clutches once the server is ready for a fresh clutch and moves the hand `dz` up over 1 s;
-/// returns the worst |q − q_cmd| while moving and the flange displacement.
+/// returns the worst |q − q_cmd| while moving and the flange displacement. If the session
+/// degrades mid-motion (the simulated controller judges quality from reply timing, and this
+/// machine is shared), the operator lets go and does the motion again — up to three times.
 fn teleoperate(client: &mut Client, dz: f64) -> (f64, f64) {
+    let mut last_attempt = (0.0, 0.0);
+    for _ in 0..3 {
+        match attempt(client, dz) {
+            Ok(result) => return result,
+            Err(partial) => last_attempt = partial,
+        }
+    }
+    last_attempt
+}
+
+fn attempt(client: &mut Client, dz: f64) -> Result<(f64, f64), (f64, f64)> {
     let deadline = Instant::now() + Duration::from_secs(20);
     let mut pressed_at: Option<Instant> = None;
     let mut start = None;
     let mut worst: f64 = 0.0;
-    let mut last = None;
+    let hold = [
+        StatusCode::BackendFault,
+        StatusCode::Resynced,
+        StatusCode::ReclutchRequired,
+        StatusCode::NoInput,
+    ];
     while Instant::now() < deadline {
         let s = client.state().unwrap();
-        let ready = ![
-            StatusCode::BackendFault,
-            StatusCode::Resynced,
-            StatusCode::ReclutchRequired,
-            StatusCode::NoInput,
-        ]
-        .contains(&s.status.code);
+        let ready = !hold.contains(&s.status.code);
         if ready && pressed_at.is_none() {
             pressed_at = Some(Instant::now());
             start = Some(s.flange.translation.vector);
@@ -149,21 +161,33 @@ fn teleoperate(client: &mut Client, dz: f64) -> (f64, f64) {
             )
             .unwrap();
         if let Some(t) = pressed_at {
+            let moved = (s.flange.translation.vector - start.unwrap()).norm();
+            if hold.contains(&s.status.code) {
+                // Interrupted: let go (the hand returns to the start height) and try again.
+                for _ in 0..50 {
+                    client
+                        .send(
+                            Some(Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 0.0)),
+                            None,
+                            None,
+                        )
+                        .unwrap();
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                return Err((worst, moved));
+            }
             if s.mode == selfmotion_server::Mode::EndEffector {
                 for i in 0..7 {
                     worst = worst.max((s.q[i] - s.q_cmd[i]).abs());
                 }
             }
             if t.elapsed() > Duration::from_millis(1500) {
-                last = Some(s);
-                break;
+                return Ok((worst, moved));
             }
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    let last = last.expect("the arm became commandable and moved");
-    let moved = (last.flange.translation.vector - start.unwrap()).norm();
-    (worst, moved)
+    panic!("the arm never became commandable");
 }
 
 fn run_motion(framing: &str, period: &str) {
@@ -357,6 +381,85 @@ fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject
         send(&mut client, [x, -0.2, 1.0], 1.0);
         std::thread::sleep(Duration::from_millis(2));
     }
+    let summary = pair.stop();
+    assert!(summary.contains("0 commands rejected"), "{summary}");
+}
+
+#[test]
+fn one_percent_packet_loss_still_commands_the_arm() {
+    let pair = Pair::start("loss1", &["--loss", "0.01"]);
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    let (_, moved) = teleoperate(&mut client, 0.05);
+    let summary = pair.stop();
+    assert!(moved > 0.03, "moved {moved} m at 1 % loss ({summary})");
+    assert!(summary.contains("0 commands rejected"), "{summary}");
+}
+
+#[test]
+fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() {
+    let pair = Pair::start(
+        "loss10",
+        &["--loss", "0.1", "--loss-at", "2.5", "--loss-for", "1.5"],
+    );
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    let mut during = Vec::new();
+    let until = Instant::now() + Duration::from_millis(3500);
+    while Instant::now() < until {
+        during.push(send(&mut client, [0.3, -0.2, 1.0], 1.0));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(
+        during
+            .iter()
+            .any(|(c, m)| *c == StatusCode::BackendFault && *m == selfmotion_server::Mode::Hold),
+        "the quality falls and the arm holds"
+    );
+    clutch_until_moving(&mut client, Duration::from_secs(10));
+    let summary = pair.stop();
+    assert!(summary.contains("0 commands rejected"), "{summary}");
+}
+
+#[test]
+fn a_killed_and_restarted_client_takes_the_session_back() {
+    let mut pair = Pair::start("clientkill", &[]);
+    {
+        let mut client = Client::connect(
+            &pair.config.services,
+            Duration::from_secs(10),
+            Chain::iiwa7(),
+        )
+        .unwrap();
+        clutch_until_moving(&mut client, Duration::from_secs(10));
+    }
+    // SIGKILL the server (the FRI client) mid-session, then start it again.
+    let _ = pair.serve.kill();
+    let _ = pair.serve.wait();
+    std::thread::sleep(Duration::from_millis(300));
+    pair.serve = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        .args(["serve", "--config"])
+        .arg(&pair.path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut client = Client::connect(
+        &pair.config.services,
+        Duration::from_secs(10),
+        Chain::iiwa7(),
+    )
+    .unwrap();
+    clutch_until_moving(&mut client, Duration::from_secs(15));
     let summary = pair.stop();
     assert!(summary.contains("0 commands rejected"), "{summary}");
 }

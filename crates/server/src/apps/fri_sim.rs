@@ -44,6 +44,8 @@ pub struct FriSimOptions {
     pub framing: Framing,
     /// Probability that a datagram (either way) is lost, 0..1.
     pub loss: f64,
+    /// Apply the loss only from `.0` s for `.1` s (default: all the time).
+    pub loss_window: Option<(f64, f64)>,
     /// Added latency of the client's replies, ms.
     pub latency_ms: f64,
     /// Uniform jitter on top of the latency, ± ms.
@@ -201,8 +203,14 @@ pub fn fri_sim(
     let mut since_applied = 1u32;
     let start = Instant::now();
     let mut next = start;
+    let lossy = |t: f64| {
+        options
+            .loss_window
+            .is_none_or(|(at, length)| t >= at && t < at + length)
+    };
     loop {
         let t = start.elapsed().as_secs_f64();
+        let loss = if lossy(t) { options.loss } else { 0.0 };
         if super::signals::stop_requested()
             || options.duration.is_some_and(|d| start.elapsed() >= d)
         {
@@ -352,7 +360,7 @@ pub fn fri_sim(
         };
         let n = encode_monitoring(&message, options.framing, &mut tx)
             .map_err(|e| FriSimError::Invalid(e.to_string()))?;
-        if rng.f64() >= options.loss {
+        if rng.f64() >= loss {
             let _ = socket.send_to(&tx[..n], options.client);
         }
         summary.sent += 1;
@@ -385,7 +393,7 @@ pub fn fri_sim(
                 }
                 Err(e) => return Err(e.into()),
             };
-            if rng.f64() < options.loss {
+            if rng.f64() < loss {
                 continue;
             }
             if decode_command(&rx[..n], options.framing, &mut command).is_err() {

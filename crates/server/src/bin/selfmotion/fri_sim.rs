@@ -32,6 +32,12 @@ pub struct Args {
     /// Probability that a datagram is lost, each way (0..1).
     #[arg(long, default_value_t = 0.0)]
     loss: f64,
+    /// Apply the loss only from this time on, s (with --loss-for).
+    #[arg(long)]
+    loss_at: Option<f64>,
+    /// How long the loss lasts from --loss-at, s.
+    #[arg(long, default_value_t = 1.0)]
+    loss_for: f64,
     /// Added latency of the client's replies, ms.
     #[arg(long, default_value_t = 0.0)]
     latency_ms: f64,
@@ -74,6 +80,7 @@ pub fn run(args: Args) -> Result<(), String> {
         period_ms: args.period_ms,
         framing,
         loss: args.loss,
+        loss_window: args.loss_at.map(|at| (at, args.loss_for)),
         latency_ms: args.latency_ms,
         jitter_ms: args.jitter_ms,
         estop_at: args.estop_at,
