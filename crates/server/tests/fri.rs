@@ -233,6 +233,16 @@ fn a_teleoperated_motion_reaches_the_robot_over_fri_1_at_5_ms() {
 }
 
 #[test]
+fn a_teleoperated_motion_reaches_the_robot_over_fri_2_7_at_5_ms() {
+    run_motion("2.7", "5");
+}
+
+#[test]
+fn a_teleoperated_motion_reaches_the_robot_over_fri_1_at_1_ms() {
+    run_motion("1", "1");
+}
+
+#[test]
 fn heavy_packet_loss_drops_the_quality_and_the_arm_holds() {
     let pair = Pair::start("loss", &["--loss", "0.5"]);
     let mut client = Client::connect(
@@ -387,7 +397,8 @@ fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject
 
 #[test]
 fn one_percent_packet_loss_still_commands_the_arm() {
-    let pair = Pair::start("loss1", &["--loss", "0.01"]);
+    // 0.5 % each way: 1 % of the round trips lost.
+    let pair = Pair::start("loss1", &["--loss", "0.005"]);
     let mut client = Client::connect(
         &pair.config.services,
         Duration::from_secs(10),

@@ -303,3 +303,56 @@ fn the_sdk_monitoring_vector_decodes() {
     let ts = d.timestamp.unwrap();
     assert_eq!((ts.sec, ts.nanosec), (1_700_000_000, 500_000_000));
 }
+
+#[test]
+fn the_fri_backend_answers_and_reads_a_session_without_allocating() {
+    use selfmotion_server::MeasuredState;
+    use selfmotion_server::robot::Backend;
+    use selfmotion_server::robot::fri::{FriBackend, FriLink};
+    let controller = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut backend = FriBackend::bind(
+        FriLink {
+            bind: "127.0.0.1:0".parse().unwrap(),
+            robot: Some("127.0.0.1".parse().unwrap()),
+            framing: Some(Framing::Framed),
+            receive_timeout: 0.5,
+        },
+        MeasuredState::at_rest(&[0.0; 7]),
+    )
+    .unwrap();
+    let client = backend.local_addr().unwrap();
+    let q = [0.1, -0.2, 0.3, -1.2, 0.0, 0.9, 0.05];
+    // The controller's datagrams, prepared up front.
+    let datagrams: Vec<Vec<u8>> = (1..=200u32)
+        .map(|k| {
+            let mut buf = [0u8; 2048];
+            let n = encode_monitoring(&monitoring(k, q), Framing::Framed, &mut buf).unwrap();
+            buf[..n].to_vec()
+        })
+        .collect();
+    let command = selfmotion_kinematics::joint_vector(&q);
+    let mut rx = [0u8; 2048];
+    controller.send_to(&datagrams[0], client).unwrap();
+    backend.command(&command).unwrap();
+    backend.advance(0.001).unwrap();
+    controller.send_to(&datagrams[1], client).unwrap();
+    backend.advance(0.001).unwrap(); // answers #1 (the command vectors are sized here)
+    let before = allocations();
+    for d in &datagrams[2..] {
+        controller.send_to(d, client).unwrap();
+        backend.command(&command).unwrap();
+        backend.advance(0.001).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "per cycle");
+    // And the replies reached the controller: the last answers the second to last message.
+    controller
+        .set_read_timeout(Some(std::time::Duration::from_millis(100)))
+        .unwrap();
+    let mut last = None;
+    while let Ok((n, _)) = controller.recv_from(&mut rx) {
+        let mut c = FriCommandMessage::default();
+        decode_command(&rx[..n], Framing::Framed, &mut c).unwrap();
+        last = Some(c.header.reflected_sequence_counter);
+    }
+    assert_eq!(last, Some(199));
+}
