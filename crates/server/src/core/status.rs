@@ -159,7 +159,7 @@ impl StatusCode {
             StatusCode::MeasuredStateInvalid => "robot state invalid — holding",
             StatusCode::InvalidPeriod => "bad control period — holding",
             StatusCode::Collision => "stopped: collision",
-            StatusCode::BackendFault => "robot not answering — holding",
+            StatusCode::BackendFault => "robot not ready or not answering — holding",
             StatusCode::Resynced => "robot back — re-synced; clutch again",
             StatusCode::TrackingDeviation => "arm off its command — re-synced; clutch again",
             StatusCode::LoopStalled => "server stalled — re-synced; clutch again",
