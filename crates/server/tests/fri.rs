@@ -72,6 +72,16 @@ impl Pair {
         }
     }
 
+    /// An operator client of the pair's server.
+    fn client(&self) -> Client {
+        Client::connect(
+            &self.config.services,
+            Duration::from_secs(10),
+            Chain::iiwa7(),
+        )
+        .unwrap()
+    }
+
     /// Kills the simulated controller and starts a new one (a controller restart).
     fn restart_sim(&mut self, sim_args: &[&str]) {
         let _ = self.sim.kill();
@@ -195,12 +205,7 @@ fn run_motion(framing: &str, period: &str) {
         &format!("motion-{framing}-{period}"),
         &["--version", framing, "--period-ms", period],
     );
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     let (worst, moved) = teleoperate(&mut client, 0.05);
     // The robot's own report reaches the state: commanding, quality GOOD or better.
     let raw = *client.latest_state().unwrap();
@@ -245,12 +250,7 @@ fn a_teleoperated_motion_reaches_the_robot_over_fri_1_at_1_ms() {
 #[test]
 fn heavy_packet_loss_drops_the_quality_and_the_arm_holds() {
     let pair = Pair::start("loss", &["--loss", "0.5"]);
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     let until = Instant::now() + Duration::from_secs(2);
     let mut statuses = Vec::new();
     while Instant::now() < until {
@@ -298,6 +298,20 @@ fn send(
     (s.status.code, s.mode)
 }
 
+/// Keeps the clutch pressed for `length`; every state's status and mode.
+fn hold_clutch(
+    client: &mut Client,
+    length: Duration,
+) -> Vec<(StatusCode, selfmotion_server::Mode)> {
+    let mut seen = Vec::new();
+    let until = Instant::now() + length;
+    while Instant::now() < until {
+        seen.push(send(client, [0.3, -0.2, 1.0], 1.0));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    seen
+}
+
 /// Holds the clutch until the arm is in end-effector mode again (releasing it whenever the
 /// server asks for a fresh clutch); fails after `within`.
 fn clutch_until_moving(client: &mut Client, within: Duration) {
@@ -320,20 +334,10 @@ fn clutch_until_moving(client: &mut Client, within: Duration) {
 #[test]
 fn an_e_stop_mid_motion_holds_and_commanding_resumes_with_a_fresh_clutch() {
     let pair = Pair::start("estop", &["--estop-at", "2.5", "--estop-for", "1.0"]);
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     clutch_until_moving(&mut client, Duration::from_secs(10));
     // Keep the clutch through the E-stop window (the simulator's 2.5–3.5 s) and after it.
-    let mut during = Vec::new();
-    let until = Instant::now() + Duration::from_millis(4500);
-    while Instant::now() < until {
-        during.push(send(&mut client, [0.3, -0.2, 1.0], 1.0));
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let during = hold_clutch(&mut client, Duration::from_millis(4500));
     assert!(
         during
             .iter()
@@ -354,12 +358,7 @@ fn an_e_stop_mid_motion_holds_and_commanding_resumes_with_a_fresh_clutch() {
 #[test]
 fn a_controller_restart_is_survived_with_a_re_sync() {
     let mut pair = Pair::start("restart", &[]);
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     clutch_until_moving(&mut client, Duration::from_secs(10));
     pair.restart_sim(&[]);
     let mut saw_fault = false;
@@ -376,12 +375,7 @@ fn a_controller_restart_is_survived_with_a_re_sync() {
 #[test]
 fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject() {
     let pair = Pair::start("fast", &[]);
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     clutch_until_moving(&mut client, Duration::from_secs(10));
     // 1 m/s back and forth over 20 cm, in 2 mm steps: far faster than the arm may follow.
     let start = Instant::now();
@@ -399,12 +393,7 @@ fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject
 fn one_percent_packet_loss_still_commands_the_arm() {
     // 0.5 % each way: 1 % of the round trips lost.
     let pair = Pair::start("loss1", &["--loss", "0.005"]);
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     let (_, moved) = teleoperate(&mut client, 0.05);
     let summary = pair.stop();
     assert!(moved > 0.03, "moved {moved} m at 1 % loss ({summary})");
@@ -417,19 +406,9 @@ fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() 
         "loss10",
         &["--loss", "0.1", "--loss-at", "2.5", "--loss-for", "1.5"],
     );
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     clutch_until_moving(&mut client, Duration::from_secs(10));
-    let mut during = Vec::new();
-    let until = Instant::now() + Duration::from_millis(3500);
-    while Instant::now() < until {
-        during.push(send(&mut client, [0.3, -0.2, 1.0], 1.0));
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let during = hold_clutch(&mut client, Duration::from_millis(3500));
     assert!(
         during
             .iter()
@@ -444,15 +423,7 @@ fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() 
 #[test]
 fn a_killed_and_restarted_client_takes_the_session_back() {
     let mut pair = Pair::start("clientkill", &[]);
-    {
-        let mut client = Client::connect(
-            &pair.config.services,
-            Duration::from_secs(10),
-            Chain::iiwa7(),
-        )
-        .unwrap();
-        clutch_until_moving(&mut client, Duration::from_secs(10));
-    }
+    clutch_until_moving(&mut pair.client(), Duration::from_secs(10));
     // SIGKILL the server (the FRI client) mid-session, then start it again.
     let _ = pair.serve.kill();
     let _ = pair.serve.wait();
@@ -464,12 +435,7 @@ fn a_killed_and_restarted_client_takes_the_session_back() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let mut client = Client::connect(
-        &pair.config.services,
-        Duration::from_secs(10),
-        Chain::iiwa7(),
-    )
-    .unwrap();
+    let mut client = pair.client();
     clutch_until_moving(&mut client, Duration::from_secs(15));
     let summary = pair.stop();
     assert!(summary.contains("0 commands rejected"), "{summary}");
