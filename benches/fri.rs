@@ -7,50 +7,28 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+
+#[path = "../tests/support/fri_messages.rs"]
+mod fri_messages;
 use selfmotion_server::robot::fri::proto::{
-    ConnectionInfo, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
-    JointValues, MessageCommandData, MessageHeader, MessageIpoData, MessageMonitorData, TimeStamp,
+    FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState, JointValues,
+    MessageCommandData, MessageHeader,
 };
 use selfmotion_server::robot::fri::{
-    COMMAND_ID, Framing, MONITORING_ID, decode_monitoring, encode_command, encode_monitoring,
-    joints,
+    COMMAND_ID, Framing, decode_monitoring, encode_command, encode_monitoring, joints,
 };
 
 fn cycle(c: &mut Criterion) {
     let q = vec![0.1, -0.2, 0.3, -1.2, 0.0, 0.9, 0.05];
-    let message = FriMonitoringMessage {
-        header: MessageHeader {
-            message_identifier: MONITORING_ID,
-            sequence_counter: 12,
-            reflected_sequence_counter: 11,
-        },
-        connection_info: Some(ConnectionInfo {
-            session_state: FriSessionState::CommandingActive as i32,
-            quality: FriConnectionQuality::Excellent as i32,
-            send_period: Some(1),
-            receive_multiplier: Some(1),
-        }),
-        monitor_data: Some(MessageMonitorData {
-            measured_joint_position: Some(JointValues { value: q.clone() }),
-            measured_torque: Some(JointValues {
-                value: vec![1.0; 7],
-            }),
-            external_torque: Some(JointValues {
-                value: vec![0.1; 7],
-            }),
-            timestamp: Some(TimeStamp {
-                sec: 1_700_000_000,
-                nanosec: 1,
-            }),
-            ..Default::default()
-        }),
-        ipo_data: Some(MessageIpoData {
-            joint_position: Some(JointValues { value: q.clone() }),
-            tracking_performance: Some(1.0),
-            ..Default::default()
-        }),
-        ..Default::default()
-    };
+    let message = fri_messages::monitoring(
+        12,
+        FriSessionState::CommandingActive,
+        FriConnectionQuality::Excellent,
+        1,
+        1,
+        &q,
+        &q,
+    );
     let mut datagram = [0u8; 2048];
     let n = encode_monitoring(&message, Framing::Framed, &mut datagram).unwrap();
     let mut received = FriMonitoringMessage::default();

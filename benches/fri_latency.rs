@@ -6,46 +6,28 @@
 //! `cargo bench -p selfmotion-server --bench fri_latency -- --seconds 10`; figures go to
 //! `benches/README.md`.
 
+#[path = "../tests/support/fri_messages.rs"]
+mod fri_messages;
+
 use std::net::UdpSocket;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use selfmotion_server::robot::fri::proto::{
-    ConnectionInfo, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
-    JointValues, MessageHeader, MessageIpoData, MessageMonitorData, RobotInfo,
+    FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
 };
-use selfmotion_server::robot::fri::{Framing, MONITORING_ID, decode_command, encode_monitoring};
+use selfmotion_server::robot::fri::{Framing, decode_command, encode_monitoring};
 
 fn monitoring(seq: u32, q: &[f64]) -> FriMonitoringMessage {
-    FriMonitoringMessage {
-        header: MessageHeader {
-            message_identifier: MONITORING_ID,
-            sequence_counter: seq,
-            reflected_sequence_counter: 0,
-        },
-        connection_info: Some(ConnectionInfo {
-            session_state: FriSessionState::CommandingActive as i32,
-            quality: FriConnectionQuality::Excellent as i32,
-            send_period: Some(1),
-            receive_multiplier: Some(1),
-        }),
-        robot_info: Some(RobotInfo {
-            number_of_joints: Some(7),
-            safety_state: Some(0),
-            drive_state: vec![2; 7],
-            ..Default::default()
-        }),
-        monitor_data: Some(MessageMonitorData {
-            measured_joint_position: Some(JointValues { value: q.to_vec() }),
-            ..Default::default()
-        }),
-        ipo_data: Some(MessageIpoData {
-            joint_position: Some(JointValues { value: q.to_vec() }),
-            tracking_performance: Some(1.0),
-            ..Default::default()
-        }),
-        ..Default::default()
-    }
+    fri_messages::monitoring(
+        seq,
+        FriSessionState::CommandingActive,
+        FriConnectionQuality::Excellent,
+        1,
+        1,
+        q,
+        q,
+    )
 }
 
 fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64) {

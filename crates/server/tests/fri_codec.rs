@@ -5,11 +5,13 @@
 
 #[path = "../../../tests/support/counting_allocator.rs"]
 mod counting_allocator;
+#[path = "../../../tests/support/fri_messages.rs"]
+mod fri_messages;
 
 use counting_allocator::{CountingAllocator, allocations};
 use selfmotion_server::robot::fri::proto::{
-    ConnectionInfo, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
-    JointValues, MessageCommandData, MessageHeader, MessageIpoData, MessageMonitorData,
+    FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState, JointValues,
+    MessageCommandData, MessageHeader,
 };
 use selfmotion_server::robot::fri::{
     COMMAND_ID, CodecError, Framing, MONITORING_ID, decode_command, decode_monitoring,
@@ -39,32 +41,15 @@ fn header_only_command(seq: u32, reflected: u32) -> FriCommandMessage {
 }
 
 fn monitoring(seq: u32, q: [f64; 7]) -> FriMonitoringMessage {
-    FriMonitoringMessage {
-        header: MessageHeader {
-            message_identifier: MONITORING_ID,
-            sequence_counter: seq,
-            reflected_sequence_counter: 0,
-        },
-        connection_info: Some(ConnectionInfo {
-            session_state: FriSessionState::CommandingActive as i32,
-            quality: FriConnectionQuality::Excellent as i32,
-            send_period: Some(1),
-            receive_multiplier: Some(1),
-        }),
-        monitor_data: Some(MessageMonitorData {
-            measured_joint_position: Some(JointValues { value: q.to_vec() }),
-            measured_torque: Some(JointValues {
-                value: vec![0.5; 7],
-            }),
-            ..Default::default()
-        }),
-        ipo_data: Some(MessageIpoData {
-            joint_position: Some(JointValues { value: q.to_vec() }),
-            tracking_performance: Some(1.0),
-            ..Default::default()
-        }),
-        ..Default::default()
-    }
+    fri_messages::monitoring(
+        seq,
+        FriSessionState::CommandingActive,
+        FriConnectionQuality::Excellent,
+        1,
+        1,
+        &q,
+        &q,
+    )
 }
 
 #[test]

@@ -4,11 +4,13 @@
 
 use selfmotion_kinematics::joint_vector;
 use selfmotion_server::robot::fri::proto::{
-    ConnectionInfo, DriveState, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage,
-    FriSessionState, JointValues, MessageHeader, MessageIpoData, MessageMonitorData, RobotInfo,
+    DriveState, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
     SafetyState,
 };
-use selfmotion_server::robot::fri::{FriFault, MONITORING_ID, Session, joints};
+use selfmotion_server::robot::fri::{FriFault, Session, joints};
+
+#[path = "../../../tests/support/fri_messages.rs"]
+mod fri_messages;
 
 const Q: [f64; 7] = [0.1, 0.2, 0.3, -1.0, 0.0, 0.8, 0.0];
 const IPO: [f64; 7] = [0.11, 0.2, 0.3, -1.0, 0.0, 0.8, 0.0];
@@ -19,36 +21,7 @@ fn message(
     quality: FriConnectionQuality,
     m: u32,
 ) -> FriMonitoringMessage {
-    FriMonitoringMessage {
-        header: MessageHeader {
-            message_identifier: MONITORING_ID,
-            sequence_counter: seq,
-            reflected_sequence_counter: 0,
-        },
-        connection_info: Some(ConnectionInfo {
-            session_state: state as i32,
-            quality: quality as i32,
-            send_period: Some(2),
-            receive_multiplier: Some(m),
-        }),
-        robot_info: Some(RobotInfo {
-            number_of_joints: Some(7),
-            safety_state: Some(SafetyState::NormalOperation as i32),
-            drive_state: vec![DriveState::Active as i32; 7],
-            ..Default::default()
-        }),
-        monitor_data: Some(MessageMonitorData {
-            measured_joint_position: Some(JointValues { value: Q.to_vec() }),
-            ..Default::default()
-        }),
-        ipo_data: Some(MessageIpoData {
-            joint_position: Some(JointValues {
-                value: IPO.to_vec(),
-            }),
-            ..Default::default()
-        }),
-        ..Default::default()
-    }
+    fri_messages::monitoring(seq, state, quality, 2, m, &Q, &IPO)
 }
 
 fn sent_joints(out: &FriCommandMessage) -> Option<Vec<f64>> {
