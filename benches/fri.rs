@@ -11,11 +11,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 #[path = "../tests/support/fri_messages.rs"]
 mod fri_messages;
 use selfmotion_server::robot::fri::proto::{
-    FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState, JointValues,
-    MessageCommandData, MessageHeader,
+    FriConnectionQuality, FriMonitoringMessage, FriSessionState,
 };
 use selfmotion_server::robot::fri::{
-    COMMAND_ID, Framing, decode_monitoring, encode_command, encode_monitoring, joints,
+    Framing, decode_monitoring, encode_command, encode_monitoring, joints,
 };
 
 fn cycle(c: &mut Criterion) {
@@ -32,17 +31,7 @@ fn cycle(c: &mut Criterion) {
     let mut datagram = [0u8; 2048];
     let n = encode_monitoring(&message, Framing::Framed, &mut datagram).unwrap();
     let mut received = FriMonitoringMessage::default();
-    let mut reply = FriCommandMessage {
-        header: MessageHeader {
-            message_identifier: COMMAND_ID,
-            sequence_counter: 0,
-            reflected_sequence_counter: 0,
-        },
-        command_data: Some(MessageCommandData {
-            joint_position: Some(JointValues { value: q.clone() }),
-            ..Default::default()
-        }),
-    };
+    let mut reply = fri_messages::command(0, 0, &q);
     let mut out = [0u8; 2048];
     let mut g = c.benchmark_group("fri_cycle");
     g.bench_function("baseline_crc32_of_the_datagram", |b| {

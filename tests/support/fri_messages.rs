@@ -1,17 +1,18 @@
 //! A monitoring message as a KUKA controller sends it, for the FRI tests and benches
 //! (`#[path]`-included): header, connection info, robot info (normal operation, all drives
 //! active, automatic mode), measured and external torques, measured joints, timestamp, and the
-//! interpolator's setpoint.
+//! interpolator's setpoint; and a joint position command as the client answers it.
 
-use selfmotion_server::robot::fri::MONITORING_ID;
 use selfmotion_server::robot::fri::proto::{
-    ConnectionInfo, DriveState, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
-    JointValues, MessageHeader, MessageIpoData, MessageMonitorData, OperationMode, RobotInfo,
-    SafetyState, TimeStamp,
+    ConnectionInfo, DriveState, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage,
+    FriSessionState, JointValues, MessageCommandData, MessageHeader, MessageIpoData,
+    MessageMonitorData, OperationMode, RobotInfo, SafetyState, TimeStamp,
 };
+use selfmotion_server::robot::fri::{COMMAND_ID, MONITORING_ID};
 
 /// Message `seq` in `state` with `quality`, every `period_ms`, a reply due every `multiplier`
 /// messages; measured joints `q`, interpolator setpoint `ipo`.
+#[allow(dead_code)] // not every including file uses both builders
 pub fn monitoring(
     seq: u32,
     state: FriSessionState,
@@ -62,5 +63,21 @@ pub fn monitoring(
             ..Default::default()
         }),
         ..Default::default()
+    }
+}
+
+/// A joint position command: the client's counter `seq`, answering message `reflected`.
+#[allow(dead_code)] // not every including file uses both builders
+pub fn command(seq: u32, reflected: u32, q: &[f64]) -> FriCommandMessage {
+    FriCommandMessage {
+        header: MessageHeader {
+            message_identifier: COMMAND_ID,
+            sequence_counter: seq,
+            reflected_sequence_counter: reflected,
+        },
+        command_data: Some(MessageCommandData {
+            joint_position: Some(JointValues { value: q.to_vec() }),
+            ..Default::default()
+        }),
     }
 }

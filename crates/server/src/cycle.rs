@@ -338,6 +338,24 @@ impl Cycle {
         self.measured = self.backend.state();
     }
 
+    /// Runs one offline cycle (a session, the demo, the scripted operator): `input` from client 0,
+    /// on time, `dt` seconds, at simulated time (cycles run + 1) · `dt`.
+    pub fn run_offline(
+        &mut self,
+        input: &OperatorInput,
+        dt: f64,
+        sink: &mut impl CycleSink,
+    ) -> &CycleReport {
+        let t = (self.cycle + 1) as f64 * dt;
+        let msg = OperatorInputMsg::from_input(input, 0);
+        self.run(
+            std::slice::from_ref(&msg),
+            Tick::on_time(t, dt),
+            CycleStats::offline(t),
+            sink,
+        )
+    }
+
     /// Runs one cycle timed by `tick` on `inputs` (every operator input received since the last
     /// cycle, oldest first) and hands the result to `sink`. `stats` carries the caller's loop
     /// figures; the cycle counter, time, owner and refusals are set here.

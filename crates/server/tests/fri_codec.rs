@@ -11,7 +11,7 @@ mod fri_messages;
 use counting_allocator::{CountingAllocator, allocations};
 use selfmotion_server::robot::fri::proto::{
     FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState, JointValues,
-    MessageCommandData, MessageHeader,
+    MessageHeader,
 };
 use selfmotion_server::robot::fri::{
     COMMAND_ID, CodecError, Framing, MONITORING_ID, decode_command, decode_monitoring,
@@ -182,19 +182,7 @@ fn decoding_and_encoding_a_session_does_not_allocate_after_the_first_cycle() {
     let mut datagram = [0u8; 2048];
     let mut reply = [0u8; 2048];
     let mut received = FriMonitoringMessage::default();
-    let mut command = FriCommandMessage {
-        header: MessageHeader {
-            message_identifier: COMMAND_ID,
-            sequence_counter: 0,
-            reflected_sequence_counter: 0,
-        },
-        command_data: Some(MessageCommandData {
-            joint_position: Some(JointValues {
-                value: vec![0.0; 7],
-            }),
-            ..Default::default()
-        }),
-    };
+    let mut command = fri_messages::command(0, 0, &[0.0; 7]);
     // The controller's messages are prepared up front (their allocation is not the client's).
     let sent: Vec<(usize, [u8; 2048])> = (0..100u32)
         .map(|k| {
@@ -240,17 +228,7 @@ const Q: [f64; 7] = [0.0, 0.5, -0.5, 1.0, -1.0, 2.0, 0.25];
 
 #[test]
 fn a_joint_command_is_byte_identical_to_the_sdk_vector() {
-    let command = FriCommandMessage {
-        header: MessageHeader {
-            message_identifier: COMMAND_ID,
-            sequence_counter: 5,
-            reflected_sequence_counter: 7,
-        },
-        command_data: Some(MessageCommandData {
-            joint_position: Some(JointValues { value: Q.to_vec() }),
-            ..Default::default()
-        }),
-    };
+    let command = fri_messages::command(5, 7, &Q);
     let expected = hex(&format!(
         "4d0000000a080881800d1005180712410a3f {D7} 757ee44b"
     ));

@@ -121,18 +121,16 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
             cycle.replace(Teleop::new(chain.clone(), core.clone())?, fresh_arm()?);
         }
         let mut failure = FirstFailure(None);
-        let result = match recorder.as_mut() {
-            // Offline and faster than real time: wait for the writer rather than drop.
-            Some(r) => run_trial(
-                &mut cycle,
-                &scenario,
-                strategy,
-                &script,
-                dt,
-                &mut (&mut failure, Offline::new(r, 1)),
-            ),
-            None => run_trial(&mut cycle, &scenario, strategy, &script, dt, &mut failure),
-        };
+        // Offline and faster than real time: a recording waits for the writer rather than drop.
+        let recording = recorder.as_mut().map(|r| Offline::new(r, 1));
+        let result = run_trial(
+            &mut cycle,
+            &scenario,
+            strategy,
+            &script,
+            dt,
+            &mut (&mut failure, recording),
+        );
         if let Some(e) = failure.0 {
             return Err(e.into());
         }

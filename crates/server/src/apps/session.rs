@@ -28,10 +28,10 @@ use crate::config::ServerConfig;
 use crate::core::Teleop;
 use crate::core::config::ConfigError;
 use crate::core::input::{Hand, OperatorInput};
-use crate::cycle::{Cycle, CycleStats, Tick};
+use crate::cycle::Cycle;
 use crate::record::{Offline, Recorder, RecorderError, RecordingSummary};
 use crate::robot::BackendError;
-use crate::wire::{FeedbackMsg, OperatorInputMsg, State, StateError};
+use crate::wire::{FeedbackMsg, State, StateError};
 
 /// The most periods one [`Session::step`] call may advance.
 pub const MAX_PERIODS_PER_STEP: usize = 1_000_000;
@@ -247,23 +247,12 @@ impl Session {
                 left: left.unwrap_or(Hand::ABSENT),
                 group,
             };
-            let msg = OperatorInputMsg::from_input(&input, 0);
-            let stats = CycleStats::offline(t);
-            let report = match self.recorder.as_mut() {
-                // Offline and faster than real time: wait for the writer rather than drop.
-                Some(r) => self.cycle.run(
-                    std::slice::from_ref(&msg),
-                    Tick::on_time(t, self.dt),
-                    stats,
-                    &mut Offline::new(r, self.record_every),
-                ),
-                None => self.cycle.run(
-                    std::slice::from_ref(&msg),
-                    Tick::on_time(t, self.dt),
-                    stats,
-                    &mut (),
-                ),
-            };
+            // Offline and faster than real time: a recording waits for the writer rather than drop.
+            let mut recording = self
+                .recorder
+                .as_mut()
+                .map(|r| Offline::new(r, self.record_every));
+            let report = self.cycle.run_offline(&input, self.dt, &mut recording);
             if let Some(e) = &report.backend_error {
                 return Err(e.clone().into());
             }

@@ -3,7 +3,9 @@
 //! (Δθ = J⁺ẋ·dt), under the halt or damped limit policy.
 
 use nalgebra::{IsometryMatrix3, UnitQuaternion, Vector3, Vector6};
-use selfmotion_kinematics::{Chain, Damping, JointVector, KinematicsState};
+use selfmotion_kinematics::{
+    Chain, Damping, JacobianMatrix, JointVector, KinematicsState, PseudoInverse,
+};
 
 use super::config::{EndEffectorConfig, LimitPolicy};
 use super::input::Hand;
@@ -92,6 +94,22 @@ pub(crate) fn posture_velocity(chain: &Chain, q: &JointVector, posture: &Posture
     v
 }
 
+/// The automatic task's step over `dt`: (I − J⁺J)·q̇₀, the part that does not move the flange,
+/// scaled to the velocity the operator's step `primary` leaves free (the operator has priority).
+fn posture_step(
+    chain: &Chain,
+    q: &JointVector,
+    j: &JacobianMatrix<6>,
+    pinv: &PseudoInverse<6>,
+    posture: &Posture,
+    primary: &JointVector,
+    dt: f64,
+) -> JointVector {
+    let v0 = posture_velocity(chain, q, posture);
+    let null = (v0 - pinv.apply(&j.apply(&v0))) * dt;
+    null * null_share(primary, &null, chain, dt)
+}
+
 /// The largest share s ∈ [0, 1] of the secondary step `null` that fits, with the primary step
 /// `primary`, inside every joint's velocity limit.
 fn null_share(primary: &JointVector, null: &JointVector, chain: &Chain, dt: f64) -> f64 {
@@ -143,11 +161,7 @@ pub(crate) fn step(
             let mut dq = pinv.apply(&xdot) * dt;
             scale_to_velocity_limits(&mut dq, chain, dt);
             if let Some(p) = posture {
-                // (I − J⁺J)·q̇₀: the part of the task that does not move the flange, only with
-                // the velocity the operator's motion leaves free (the operator has priority).
-                let v0 = posture_velocity(chain, q, p);
-                let null = (v0 - pinv.apply(&j.apply(&v0))) * dt;
-                dq += null * null_share(&dq, &null, chain, dt);
+                dq += posture_step(chain, q, j, &pinv, p, &dq, dt);
             }
             let mut status = halt_at_limits(&mut dq, q, chain);
             let threshold = config.singular_threshold;
@@ -170,11 +184,10 @@ pub(crate) fn step(
         LimitPolicy::Damped => {
             let (mut dq, status) = damped_step(chain, q, j, &xdot, damping, dt);
             if let Some(p) = posture {
-                let pinv = svd.pseudo_inverse(j);
-                let v0 = posture_velocity(chain, q, p);
-                let null = (v0 - pinv.apply(&j.apply(&v0))) * dt;
-                let combined = dq + null * null_share(&dq, &null, chain, dt);
-                if halt_at_limits(&mut combined.clone(), q, chain).code == StatusCode::Ok {
+                let combined = dq + posture_step(chain, q, j, &svd.pseudo_inverse(j), p, &dq, dt);
+                // The task never pushes a joint past its limit: without room, it is left out.
+                let mut probe = combined;
+                if halt_at_limits(&mut probe, q, chain).code == StatusCode::Ok {
                     dq = combined;
                 }
             }

@@ -278,8 +278,7 @@ impl Teleop {
         };
         if let Some(reason) = resync {
             self.sync_to(measured);
-            self.switcher.require_release();
-            self.anchor = None;
+            self.require_reclutch();
             return self.finish(
                 Mode::Hold,
                 Status::of(reason),
@@ -304,9 +303,7 @@ impl Teleop {
             None
         };
         if let Some(status) = status_before {
-            self.switcher.hold();
-            self.anchor = None;
-            return self.finish(Mode::Hold, status, JointVector::zeros(), None, 0.0, 0.0);
+            return self.hold_output(status);
         }
         let inp = self.last_input.expect("checked above");
 

@@ -7,8 +7,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use super::scenario::Scenario;
 use crate::core::input::{Hand, OperatorInput};
 use crate::core::status::StatusCode;
-use crate::cycle::{Cycle, CycleSink, CycleStats, Tick};
-use crate::wire::OperatorInputMsg;
+use crate::cycle::{Cycle, CycleSink};
 
 /// What the scripted operator does when the arm stalls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -131,16 +130,7 @@ pub fn run_trial(
             left: Hand::at([0.0, 0.3, 1.0], left_rotation, left_trigger),
             group,
         };
-        let server_time = (cycle.cycles() + 1) as f64 * dt;
-        let msg = OperatorInputMsg::from_input(&input, 0);
-        let out = cycle
-            .run(
-                std::slice::from_ref(&msg),
-                Tick::on_time(server_time, dt),
-                CycleStats::offline(server_time),
-                sink,
-            )
-            .output;
+        let out = cycle.run_offline(&input, dt, sink).output;
         let p = out.flange.translation.vector;
         result.path.push(p);
         let fraction = Scenario::fraction(&start, &end, &p);

@@ -80,7 +80,6 @@ pub fn serve(
     let mut status_line = status_line;
     let chain: Chain = config.chain()?;
     let q0 = config.q_start(&chain)?;
-    let dt = config.period();
     let names = &config.services;
     let node = open_node()?;
     ignore_stray_signals();
@@ -104,7 +103,7 @@ pub fn serve(
     let dt = if clocked {
         config.fri.send_period_ms * 1e-3
     } else {
-        dt
+        config.period()
     };
     let mut recorder = start_recorder(config, record, &chain)?;
     let mut cycle = Cycle::new(Teleop::new(chain.clone(), config.teleop.clone())?, backend);
