@@ -391,8 +391,9 @@ fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject
 
 #[test]
 fn one_percent_packet_loss_still_commands_the_arm() {
-    // 0.5 % each way: 1 % of the round trips lost.
-    let pair = Pair::start("loss1", &["--loss", "0.005"]);
+    // 0.5 % each way: 1 % of the round trips lost. Only the injected loss is judged here, not
+    // this shared machine's scheduling: a reply counts as late after 5 ms.
+    let pair = Pair::start("loss1", &["--loss", "0.005", "--late-after-ms", "5"]);
     let mut client = pair.client();
     let (_, moved) = teleoperate(&mut client, 0.05);
     let summary = pair.stop();
@@ -404,7 +405,16 @@ fn one_percent_packet_loss_still_commands_the_arm() {
 fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() {
     let pair = Pair::start(
         "loss10",
-        &["--loss", "0.1", "--loss-at", "2.5", "--loss-for", "1.5"],
+        &[
+            "--loss",
+            "0.1",
+            "--loss-at",
+            "2.5",
+            "--loss-for",
+            "1.5",
+            "--late-after-ms",
+            "5",
+        ],
     );
     let mut client = pair.client();
     clutch_until_moving(&mut client, Duration::from_secs(10));

@@ -50,6 +50,9 @@ pub struct FriSimOptions {
     pub latency_ms: f64,
     /// Uniform jitter on top of the latency, ± ms.
     pub jitter_ms: f64,
+    /// A reply later than this counts as late for the quality, ms (default: the send period;
+    /// KUKA's own threshold is not published).
+    pub late_after_ms: Option<f64>,
     /// An E-stop (safety stop 0) from this time on, s.
     pub estop_at: Option<f64>,
     /// How long the E-stop lasts, s.
@@ -156,6 +159,14 @@ pub fn fri_sim(
     if !(options.loss.is_finite() && (0.0..=1.0).contains(&options.loss)) {
         return Err(FriSimError::Invalid("loss must lie in 0..1".into()));
     }
+    if options
+        .late_after_ms
+        .is_some_and(|ms| !(ms.is_finite() && ms > 0.0))
+    {
+        return Err(FriSimError::Invalid(
+            "late-after must be a positive time".into(),
+        ));
+    }
     if !(options.latency_ms >= 0.0 && options.jitter_ms >= 0.0) {
         return Err(FriSimError::Invalid(
             "latency and jitter must be non-negative".into(),
@@ -171,6 +182,7 @@ pub fn fri_sim(
         .q_start(&chain)
         .map_err(|e| FriSimError::Invalid(e.to_string()))?;
     let period = f64::from(options.period_ms) * 1e-3;
+    let late_after = options.late_after_ms.map_or(period, |ms| ms * 1e-3);
     let mut sim_config = config.clone();
     sim_config.loop_.rate_hz = 1.0 / period;
     let mut arm = simulated_backend(&sim_config, &chain, &q0)?.ok_or_else(|| {
@@ -408,7 +420,7 @@ pub fn fri_sim(
             };
             let (_, sent_at) = outstanding.swap_remove(i);
             let rtt = arrived.saturating_duration_since(sent_at).as_secs_f64();
-            let on_time = answered == seq && rtt <= period;
+            let on_time = answered == seq && rtt <= late_after;
             if window.len() == 100 {
                 window.remove(0);
             }

@@ -44,6 +44,9 @@ pub struct Args {
     /// Jitter on the latency, ± ms.
     #[arg(long, default_value_t = 0.0)]
     jitter_ms: f64,
+    /// A reply later than this counts as late for the quality, ms (default: the send period).
+    #[arg(long)]
+    late_after_ms: Option<f64>,
     /// Trigger an E-stop (safety stop 0) at this time, s.
     #[arg(long)]
     estop_at: Option<f64>,
@@ -83,6 +86,7 @@ pub fn run(args: Args) -> Result<(), String> {
         loss_window: args.loss_at.map(|at| (at, args.loss_for)),
         latency_ms: args.latency_ms,
         jitter_ms: args.jitter_ms,
+        late_after_ms: args.late_after_ms,
         estop_at: args.estop_at,
         estop_for: args.estop_for,
         duration: duration(args.duration)?,
