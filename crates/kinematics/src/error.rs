@@ -65,6 +65,13 @@ pub enum ModelError {
         /// Joint name.
         joint: String,
     },
+    /// A `<collision>` element of a link on the chain has a non-finite origin or a size that is
+    /// not finite and positive.
+    #[error("link `{link}`: invalid <collision> geometry (sizes must be finite and positive)")]
+    InvalidCollision {
+        /// The link.
+        link: String,
+    },
     /// The chain has no movable joint.
     #[error("the chain from `{base}` to `{tip}` has no movable joint")]
     NoJoints {

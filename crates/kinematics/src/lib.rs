@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+mod collision;
 mod eigen;
 mod error;
 mod frames;
@@ -12,6 +13,7 @@ mod nullspace;
 mod state;
 mod svd;
 
+pub use collision::{CollisionGeometry, CollisionShape};
 pub use error::{GroupError, KinematicsError, ModelError};
 pub use frames::LinkFrames;
 pub use groups::{GroupVector, GroupVectors, JointGroup, JointGroups, MAX_GROUPS, MIN_GROUP_SHARE};

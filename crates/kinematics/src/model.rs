@@ -4,6 +4,7 @@ use std::path::Path;
 
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Unit, Vector3};
 
+use crate::collision::{CollisionGeometry, CollisionShape, shapes_of};
 use crate::error::ModelError;
 use crate::limits::{JointKind, JointLimits};
 
@@ -134,6 +135,7 @@ pub struct Chain {
     upper: Vec<f64>,
     velocity: Vec<f64>,
     effort: Vec<f64>,
+    collision: Vec<CollisionShape>,
     urdf: String,
 }
 
@@ -261,6 +263,37 @@ impl Chain {
                 max: MAX_DOF,
             });
         }
+        let mut collision = Vec::new();
+        for (index, name) in std::iter::once(base)
+            .chain(segments.iter().map(|s| s.link.as_str()))
+            .enumerate()
+        {
+            if let Some(link) = robot.links.iter().find(|l| l.name == name) {
+                for shape in shapes_of(link, index) {
+                    let finite = shape
+                        .origin
+                        .translation
+                        .vector
+                        .iter()
+                        .all(|v| v.is_finite())
+                        && shape.origin.rotation.matrix().iter().all(|v| v.is_finite());
+                    let valid = match &shape.geometry {
+                        CollisionGeometry::Mesh { .. } => true,
+                        g => {
+                            g.bounding_radius()
+                                .is_some_and(|r| r.is_finite() && r > 0.0)
+                                && sizes_positive(g)
+                        }
+                    };
+                    if !(finite && valid) {
+                        return Err(ModelError::InvalidCollision {
+                            link: name.to_owned(),
+                        });
+                    }
+                    collision.push(shape);
+                }
+            }
+        }
         Ok(Chain {
             robot_name: robot.name.clone(),
             base: base.to_owned(),
@@ -271,6 +304,7 @@ impl Chain {
             effort: joints.iter().map(|j| j.limits.effort).collect(),
             segments,
             joints,
+            collision,
             urdf: urdf.to_owned(),
         })
     }
@@ -356,6 +390,19 @@ impl Chain {
         &self.effort
     }
 
+    /// The collision elements of the base link and of every link on the chain, base to tip.
+    ///
+    /// ```
+    /// use selfmotion_kinematics::{Chain, CollisionGeometry};
+    /// let chain = Chain::iiwa7();
+    /// // link_0 … link_7 carry one cylinder each; the flange frame has none.
+    /// assert_eq!(chain.collision_shapes().len(), 8);
+    /// assert!(matches!(chain.collision_shapes()[0].geometry, CollisionGeometry::Cylinder { .. }));
+    /// ```
+    pub fn collision_shapes(&self) -> &[CollisionShape] {
+        &self.collision
+    }
+
     /// The URDF text this chain was read from.
     pub fn urdf(&self) -> &str {
         &self.urdf
@@ -363,5 +410,19 @@ impl Chain {
 
     pub(crate) fn segments(&self) -> &[Segment] {
         &self.segments
+    }
+}
+
+/// Whether every size of a primitive is finite and positive.
+fn sizes_positive(g: &CollisionGeometry) -> bool {
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    match *g {
+        CollisionGeometry::Box { half_extents } => half_extents.iter().all(|v| ok(*v)),
+        CollisionGeometry::Sphere { radius } => ok(radius),
+        CollisionGeometry::Cylinder { radius, length } => ok(radius) && ok(length),
+        CollisionGeometry::Capsule { radius, length } => {
+            ok(radius) && length.is_finite() && length >= 0.0
+        }
+        CollisionGeometry::Mesh { .. } => true,
     }
 }

@@ -8,7 +8,8 @@ use serde::Deserialize;
 
 use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP};
 
-use crate::core::config::{ConfigError, TeleopConfig};
+use crate::core::Teleop;
+use crate::core::config::{ConfigError, ObstacleConfig, TeleopConfig, validate_obstacles};
 use crate::study::scenario::Scenario;
 
 /// Which robot the server drives.
@@ -303,6 +304,9 @@ pub struct ServerConfig {
     pub recording: RecordingConfig,
     /// KUKA FRI (for `backend = "fri"`).
     pub fri: FriConfig,
+    /// Static obstacles in the base frame (`[[obstacles]]`): the core keeps clear of them and the
+    /// simulated arm collides with them.
+    pub obstacles: Vec<ObstacleConfig>,
 }
 
 impl ServerConfig {
@@ -406,6 +410,7 @@ impl ServerConfig {
                 reason: "receive_timeout must be positive and send_period_ms in 1..10".into(),
             });
         }
+        validate_obstacles(&self.obstacles)?;
         for name in [
             &self.services.input,
             &self.services.state,
@@ -444,6 +449,12 @@ impl ServerConfig {
         })?;
         self.teleop.validate(chain.dof())?;
         Ok(chain)
+    }
+
+    /// The teleoperation core for `chain` with `teleop` settings (this configuration's, or a
+    /// variant of them) and this configuration's obstacles.
+    pub fn teleop(&self, chain: &Chain, teleop: &TeleopConfig) -> Result<Teleop, ConfigError> {
+        Teleop::with_obstacles(chain.clone(), teleop.clone(), &self.obstacles)
     }
 
     /// The start configuration, radians.

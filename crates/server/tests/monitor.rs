@@ -100,10 +100,7 @@ fn a_joint_within_the_near_band_is_near() {
 
 #[test]
 fn the_halting_joint_is_red_even_before_it_reaches_the_limit() {
-    let status = Status {
-        code: StatusCode::HaltJointLimit,
-        joint: Some(5),
-    };
+    let status = Status::at_joint(StatusCode::HaltJointLimit, 5);
     let fb = feedback_at(
         &[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0],
         Mode::EndEffector,

@@ -16,11 +16,12 @@ pub fn simulated_backend(
     q0: &[f64],
 ) -> Result<Option<Box<dyn Backend>>, BackendError> {
     Ok(match config.backend {
-        BackendKind::Rapier => Some(Box::new(RapierBackend::new(
+        BackendKind::Rapier => Some(Box::new(RapierBackend::with_obstacles(
             chain,
             q0,
             config.period(),
             &config.simulation,
+            &config.obstacles,
         )?)),
         BackendKind::Kinematic => Some(Box::new(KinematicBackend::new(chain, q0))),
         BackendKind::External | BackendKind::Fri => None,

@@ -9,7 +9,6 @@ use thiserror::Error;
 
 use super::build::{simulated_backend, start_recorder};
 use crate::config::ServerConfig;
-use crate::core::Teleop;
 use crate::core::config::ConfigError;
 use crate::cycle::{Cycle, CycleReport, CycleSink};
 use crate::record::{Offline, RecorderError, RecordingSummary};
@@ -97,7 +96,7 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
     with_posture.posture.enabled = true;
     let mut thesis = config.teleop.clone();
     thesis.posture.enabled = false;
-    let teleop = Teleop::new(chain.clone(), thesis.clone())?;
+    let teleop = config.teleop(&chain, &thesis)?;
     let fresh_arm = || {
         simulated_backend(config, &chain, &scenario.q_start())?.ok_or(DemoError::ExternalBackend)
     };
@@ -118,7 +117,7 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
     .enumerate()
     {
         if index > 0 {
-            cycle.replace(Teleop::new(chain.clone(), core.clone())?, fresh_arm()?);
+            cycle.replace(config.teleop(&chain, core)?, fresh_arm()?);
         }
         let mut failure = FirstFailure(None);
         // Offline and faster than real time: a recording waits for the writer rather than drop.

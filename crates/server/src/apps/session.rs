@@ -25,7 +25,6 @@ use thiserror::Error;
 
 use super::build::simulated_backend;
 use crate::config::ServerConfig;
-use crate::core::Teleop;
 use crate::core::config::ConfigError;
 use crate::core::input::{Hand, OperatorInput};
 use crate::cycle::Cycle;
@@ -148,7 +147,7 @@ impl SessionBuilder {
             }
             None => self.config.q_start(&chain)?,
         };
-        let teleop = Teleop::new(chain.clone(), self.config.teleop.clone())?;
+        let teleop = self.config.teleop(&chain, &self.config.teleop)?;
         let backend =
             simulated_backend(&self.config, &chain, &q0)?.ok_or(SessionError::ExternalBackend)?;
         let mut metadata = self.config.recording.metadata.clone();

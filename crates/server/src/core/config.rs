@@ -241,6 +241,217 @@ impl Default for PostureConfig {
     }
 }
 
+/// Clearance: distances to the floor, the obstacles and the arm itself, section
+/// `[teleop.clearance]` (see [`clearance`](crate::core::clearance)).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClearanceConfig {
+    /// Whether approaches are slowed and stopped (default true). Off, the distances are still
+    /// computed and reported, and a contact still holds the arm.
+    pub enabled: bool,
+    /// Below this distance the approach speed is scaled down, m (default 0.05).
+    pub slow_distance: f64,
+    /// At this distance the approach stops, m (default 0.01; MoveIt Servo's scene threshold is
+    /// 0.02 m, its self threshold 0.01 m).
+    pub stop_distance: f64,
+    /// Slow distance between two links of the arm, m (default 0.02: the iiwa's wrist links
+    /// come within 3 cm of each other at A6's limits by design).
+    pub self_slow_distance: f64,
+    /// Stop distance between two links of the arm, m (default 0.005).
+    pub self_stop_distance: f64,
+    /// Whether there is a floor (default true): the plane the robot base stands on.
+    pub floor: bool,
+    /// Height of the floor in the base frame, m (default 0).
+    pub floor_height: f64,
+    /// Whether links two or more joints apart are checked against each other (default true).
+    pub self_collision: bool,
+    /// Link pairs never checked against each other (URDF link names), like an SRDF's disabled
+    /// collisions.
+    pub ignore_pairs: Vec<[String; 2]>,
+    /// After a contact, the speed factor for backing away (default 0.25).
+    pub escape_speed: f64,
+    /// The automatic obstacle-avoidance task of end-effector control (default false): the null
+    /// space of the 6 × n Jacobian pushes the links away from the obstacles within
+    /// `avoidance_distance` while the flange follows the hand.
+    pub avoidance: bool,
+    /// Distance within which the avoidance task acts, m (default 0.15).
+    pub avoidance_distance: f64,
+    /// Avoidance speed at the stop distance, m/s of the closest point (default 0.1), falling
+    /// linearly to 0 at `avoidance_distance`.
+    pub avoidance_speed: f64,
+}
+
+impl ClearanceConfig {
+    /// The slow and stop distances for a pair whose second body is `other` (a link of the arm
+    /// uses the self distances).
+    pub fn thresholds(&self, other: crate::core::clearance::Body) -> (f64, f64) {
+        match other {
+            crate::core::clearance::Body::Link(_) => {
+                (self.self_slow_distance, self.self_stop_distance)
+            }
+            _ => (self.slow_distance, self.stop_distance),
+        }
+    }
+}
+
+impl Default for ClearanceConfig {
+    fn default() -> Self {
+        ClearanceConfig {
+            enabled: true,
+            slow_distance: 0.05,
+            stop_distance: 0.01,
+            self_slow_distance: 0.02,
+            self_stop_distance: 0.005,
+            floor: true,
+            floor_height: 0.0,
+            self_collision: true,
+            ignore_pairs: Vec::new(),
+            escape_speed: 0.25,
+            avoidance: false,
+            avoidance_distance: 0.15,
+            avoidance_speed: 0.1,
+        }
+    }
+}
+
+/// The shape of an obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum ObstacleShape {
+    /// A box of `size` (full edge lengths along its x, y, z).
+    Box,
+    /// A sphere of `radius`.
+    Sphere,
+    /// A cylinder of `radius` and `length` along its z axis.
+    Cylinder,
+    /// A capsule of `radius` whose cylindrical part has `length` along its z axis.
+    Capsule,
+}
+
+impl ObstacleShape {
+    /// `"box"`, `"sphere"`, `"cylinder"` or `"capsule"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ObstacleShape::Box => "box",
+            ObstacleShape::Sphere => "sphere",
+            ObstacleShape::Cylinder => "cylinder",
+            ObstacleShape::Capsule => "capsule",
+        }
+    }
+}
+
+/// A static obstacle, one `[[obstacles]]` entry: a shape centred on `position`, turned by
+/// `rpy_deg`, in the robot's base frame.
+///
+/// ```
+/// use selfmotion_server::core::config::ObstacleConfig;
+/// let table: ObstacleConfig = toml::from_str(
+///     "name = \"table\"\nshape = \"box\"\nsize = [0.8, 1.2, 0.04]\nposition = [0.7, 0.0, 0.2]",
+/// ).unwrap();
+/// assert!(table.validate().is_ok());
+/// ```
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleConfig {
+    /// A name for the statuses, the console and the recording.
+    pub name: String,
+    /// The shape.
+    pub shape: ObstacleShape,
+    /// Box edge lengths, m (boxes only).
+    #[serde(default)]
+    pub size: [f64; 3],
+    /// Radius, m (spheres, cylinders, capsules).
+    #[serde(default)]
+    pub radius: f64,
+    /// Length along the shape's z axis, m (cylinders, capsules).
+    #[serde(default)]
+    pub length: f64,
+    /// Centre, m, base frame.
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw (URDF convention), degrees.
+    #[serde(default)]
+    pub rpy_deg: [f64; 3],
+}
+
+impl ObstacleConfig {
+    /// The obstacle's frame in the base frame.
+    pub fn pose(&self) -> nalgebra::IsometryMatrix3<f64> {
+        let [r, p, y] = self.rpy_deg.map(f64::to_radians);
+        nalgebra::IsometryMatrix3::from_parts(
+            nalgebra::Translation3::from(nalgebra::Vector3::from(self.position)),
+            nalgebra::Rotation3::from_euler_angles(r, p, y),
+        )
+    }
+
+    /// Checks the name, the sizes the shape needs (finite, positive), that it has no size it
+    /// does not use, and the pose.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |reason: String| ConfigError::InvalidValue {
+            field: "obstacles",
+            reason: format!("obstacle `{}`: {reason}", self.name),
+        };
+        if self.name.trim().is_empty() {
+            return Err(ConfigError::InvalidValue {
+                field: "obstacles.name",
+                reason: "every obstacle needs a name".into(),
+            });
+        }
+        if self.position.iter().chain(&self.rpy_deg).any(|v| !v.is_finite()) {
+            return Err(bad("position and rpy_deg must be finite".into()));
+        }
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        let unused = |v: f64| v == 0.0;
+        let (needs, extra) = match self.shape {
+            ObstacleShape::Box => (
+                self.size.iter().all(|v| ok(*v)),
+                !(unused(self.radius) && unused(self.length)),
+            ),
+            ObstacleShape::Sphere => (
+                ok(self.radius),
+                !(self.size == [0.0; 3] && unused(self.length)),
+            ),
+            ObstacleShape::Cylinder | ObstacleShape::Capsule => (
+                ok(self.radius) && ok(self.length),
+                self.size != [0.0; 3],
+            ),
+        };
+        let what = match self.shape {
+            ObstacleShape::Box => "a box needs `size` (three positive edge lengths, m) only",
+            ObstacleShape::Sphere => "a sphere needs a positive `radius` only",
+            _ => "a cylinder or capsule needs a positive `radius` and `length` only",
+        };
+        if !needs || extra {
+            return Err(bad(what.into()));
+        }
+        Ok(())
+    }
+}
+
+/// Checks every obstacle and that their names are unique.
+pub fn validate_obstacles(obstacles: &[ObstacleConfig]) -> Result<(), ConfigError> {
+    for (i, o) in obstacles.iter().enumerate() {
+        o.validate()?;
+        if obstacles[..i].iter().any(|p| p.name == o.name) {
+            return Err(ConfigError::InvalidValue {
+                field: "obstacles.name",
+                reason: format!("two obstacles are called `{}`", o.name),
+            });
+        }
+    }
+    if obstacles.len() > crate::core::clearance::MAX_OBSTACLES {
+        return Err(ConfigError::InvalidValue {
+            field: "obstacles",
+            reason: format!(
+                "{} obstacles; at most {} are supported",
+                obstacles.len(),
+                crate::core::clearance::MAX_OBSTACLES
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// When the core re-starts from the measured robot state.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -278,6 +489,8 @@ pub struct TeleopConfig {
     pub resync: ResyncConfig,
     /// The automatic null-space task of end-effector control.
     pub posture: PostureConfig,
+    /// Distances, speed scaling before contact, escape after it.
+    pub clearance: ClearanceConfig,
     /// Joint groups as lists of 0-based joint indices (default: the thesis' four iiwa groups).
     pub groups: Vec<Vec<usize>>,
 }
@@ -294,6 +507,7 @@ impl Default for TeleopConfig {
             shaping: ShapingConfig::default(),
             resync: ResyncConfig::default(),
             posture: PostureConfig::default(),
+            clearance: ClearanceConfig::default(),
             groups: vec![vec![0, 1, 2], vec![1, 3, 5], vec![0, 3, 4], vec![6]],
         }
     }
@@ -317,6 +531,9 @@ pub enum ConfigError {
     /// The joint groups do not fit the robot.
     #[error("invalid `groups`: {0}")]
     Groups(#[from] GroupError),
+    /// The collision model could not be built (a mesh, too many obstacles, an unknown link).
+    #[error("clearance: {0}")]
+    Clearance(#[from] crate::core::clearance::ClearanceError),
 }
 
 impl TeleopConfig {
@@ -452,6 +669,49 @@ impl TeleopConfig {
                 reason: format!("needs {dof} finite values, got {}", p.preferred_deg.len()),
             });
         }
+        let cl = &self.clearance;
+        non_negative("clearance.stop_distance", cl.stop_distance)?;
+        if !(cl.slow_distance.is_finite() && cl.slow_distance > cl.stop_distance) {
+            return Err(ConfigError::InvalidValue {
+                field: "clearance.slow_distance",
+                reason: format!(
+                    "{} must be finite and above stop_distance ({})",
+                    cl.slow_distance, cl.stop_distance
+                ),
+            });
+        }
+        non_negative("clearance.self_stop_distance", cl.self_stop_distance)?;
+        if !(cl.self_slow_distance.is_finite() && cl.self_slow_distance > cl.self_stop_distance) {
+            return Err(ConfigError::InvalidValue {
+                field: "clearance.self_slow_distance",
+                reason: format!(
+                    "{} must be finite and above self_stop_distance ({})",
+                    cl.self_slow_distance, cl.self_stop_distance
+                ),
+            });
+        }
+        if !cl.floor_height.is_finite() {
+            return Err(ConfigError::InvalidValue {
+                field: "clearance.floor_height",
+                reason: format!("{} must be finite", cl.floor_height),
+            });
+        }
+        if !(cl.escape_speed.is_finite() && cl.escape_speed > 0.0 && cl.escape_speed <= 1.0) {
+            return Err(ConfigError::InvalidValue {
+                field: "clearance.escape_speed",
+                reason: format!("{} must lie in (0, 1]", cl.escape_speed),
+            });
+        }
+        if !(cl.avoidance_distance.is_finite() && cl.avoidance_distance > cl.stop_distance) {
+            return Err(ConfigError::InvalidValue {
+                field: "clearance.avoidance_distance",
+                reason: format!(
+                    "{} must be finite and above stop_distance",
+                    cl.avoidance_distance
+                ),
+            });
+        }
+        non_negative("clearance.avoidance_speed", cl.avoidance_speed)?;
         positive(
             "input.quaternion_tolerance",
             self.input.quaternion_tolerance,

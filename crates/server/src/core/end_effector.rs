@@ -105,7 +105,7 @@ fn posture_step(
     primary: &JointVector,
     dt: f64,
 ) -> JointVector {
-    let v0 = posture_velocity(chain, q, posture);
+    let v0 = posture_velocity(chain, q, posture) + posture.extra;
     let null = (v0 - pinv.apply(&j.apply(&v0))) * dt;
     null * null_share(primary, &null, chain, dt)
 }
@@ -134,6 +134,8 @@ pub(crate) struct Posture {
     pub limit_gain: f64,
     pub preferred: Option<JointVector>,
     pub preferred_gain: f64,
+    /// Another secondary joint velocity, rad/s (the obstacle-avoidance task).
+    pub extra: JointVector,
 }
 
 /// One end-effector step from the commanded joints of `arm`; with `posture`, the automatic

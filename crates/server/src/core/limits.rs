@@ -56,10 +56,7 @@ pub fn halt_at_limits(dq: &mut JointVector, q: &JointVector, chain: &Chain) -> S
     match joint {
         Some(i) => {
             *dq *= alpha;
-            Status {
-                code: StatusCode::HaltJointLimit,
-                joint: Some(i),
-            }
+            Status::at_joint(StatusCode::HaltJointLimit, i)
         }
         None => Status::OK,
     }
@@ -112,10 +109,7 @@ pub fn damped_step(
                 locked[i] = true;
                 fixed[i] = limits.clamp(next) - q[i];
                 crossed = true;
-                status = Status {
-                    code: StatusCode::JointLimitActive,
-                    joint: Some(i as u8),
-                };
+                status = Status::at_joint(StatusCode::JointLimitActive, i as u8);
             }
         }
         if !crossed {

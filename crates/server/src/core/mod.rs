@@ -7,6 +7,7 @@
 //! it is. Nothing here does I/O, allocates or locks; `cargo check --no-default-features` builds
 //! this module without any of the I/O crates.
 
+pub mod clearance;
 pub mod config;
 pub mod end_effector;
 pub mod input;
@@ -24,10 +25,13 @@ use selfmotion_kinematics::{Chain, Damping, JointGroups, JointVector, Kinematics
 
 pub use measured::{MeasuredState, RobotReport};
 
-use config::{ConfigError, TeleopConfig};
+use clearance::{
+    ApproachPolicy, Clearance, ClearanceReport, hold_stop_distance, limit_approach,
+};
+use config::{ConfigError, ObstacleConfig, TeleopConfig};
 use end_effector::{Anchor, Arm, Posture, Step};
 use input::{Hand, OperatorInput};
-use monitor::{Feedback, Monitor};
+use monitor::{ClearanceState, Feedback, Monitor};
 use shaping::{Shaper, ShapingLimits};
 use status::{Status, StatusCode};
 use switcher::{Mode, Switcher};
@@ -107,12 +111,30 @@ pub struct Teleop {
     dt: f64,
     time: f64,
     monitor: Monitor,
+    /// The collision model and the distances at the command.
+    clearance: Clearance,
+    report: ClearanceReport,
+    /// A contact was detected and the arm has not yet backed out of the stop distance.
+    contact: bool,
 }
 
 impl Teleop {
-    /// A core for `chain` with validated `config`.
+    /// A core for `chain` with validated `config` and no obstacles but the floor (when
+    /// `clearance.floor` is on).
     pub fn new(chain: Chain, config: TeleopConfig) -> Result<Self, ConfigError> {
+        Self::with_obstacles(chain, config, &[])
+    }
+
+    /// A core for `chain` with validated `config` that keeps clear of `obstacles` (the
+    /// `[[obstacles]]` of the server configuration).
+    pub fn with_obstacles(
+        chain: Chain,
+        config: TeleopConfig,
+        obstacles: &[ObstacleConfig],
+    ) -> Result<Self, ConfigError> {
         let groups = config.validate(chain.dof())?;
+        config::validate_obstacles(obstacles)?;
+        let clearance = Clearance::new(&chain, &config.clearance, obstacles)?;
         let kin = KinematicsState::new(&chain, groups);
         let sh = &config.shaping;
         let mut acceleration = JointVector::zeros();
@@ -131,6 +153,7 @@ impl Teleop {
                 selfmotion_kinematics::joint_vector(&rad)
             }),
             preferred_gain: p.preferred_gain,
+            extra: JointVector::zeros(),
         });
         let shaping = ShapingLimits {
             acceleration,
@@ -161,6 +184,9 @@ impl Teleop {
             dt: 0.0,
             time: 0.0,
             monitor: Monitor::default(),
+            clearance,
+            report: ClearanceReport::EMPTY,
+            contact: false,
         })
     }
 
@@ -182,6 +208,16 @@ impl Teleop {
     /// Kinematics at the last command.
     pub fn kinematics(&self) -> &KinematicsState {
         &self.kin
+    }
+
+    /// The collision model (body names, pair count).
+    pub fn clearance(&self) -> &Clearance {
+        &self.clearance
+    }
+
+    /// The distances at the current command.
+    pub fn clearance_report(&self) -> &ClearanceReport {
+        &self.report
     }
 
     /// The output of a cycle that has not run yet: Hold at the current command, status
@@ -218,6 +254,7 @@ impl Teleop {
         self.last_hands = [None; 2];
         self.resync_request = None;
         self.faulted = false;
+        self.contact = false;
         self.shaper.reset();
     }
 
@@ -289,12 +326,23 @@ impl Teleop {
             );
         }
 
+        // A contact (reported, or the shapes touch at the command): hold, and require a fresh
+        // clutch; then only motion away from it, slowly, until the arm is out of the stop
+        // distance.
+        let touching = measured.collision || self.report.min_distance() <= 0.0;
+        if touching && !self.contact {
+            self.contact = true;
+            self.require_reclutch();
+            return self.hold_output(Status::with_pair(StatusCode::Collision, self.near_pair()));
+        }
+        if self.contact && !touching && !self.inside_stop_distance() {
+            self.contact = false;
+        }
+
         let status_before = if let Some(code) = refusal {
             Some(Status::of(code))
         } else if measured.backend_fault {
             Some(Status::of(StatusCode::BackendFault))
-        } else if measured.collision {
-            Some(Status::of(StatusCode::Collision))
         } else if self.last_input.is_none() {
             Some(Status::of(StatusCode::NoInput))
         } else if self.time - self.last_input_time > self.config.input.timeout + 1e-9 {
@@ -336,11 +384,25 @@ impl Teleop {
                 // never jumps into the null-space motion.
                 let ramp = self.config.posture.ramp;
                 let fade = ((self.time - self.engaged_at) / ramp).clamp(0.0, 1.0);
-                let posture = self.posture.map(|p| Posture {
+                let mut posture = self.posture.map(|p| Posture {
                     limit_gain: p.limit_gain * fade,
                     preferred_gain: p.preferred_gain * fade,
                     ..p
                 });
+                let cl = &self.config.clearance;
+                if cl.avoidance {
+                    let away = clearance::avoidance_velocity(self.report.near(), cl) * fade;
+                    if away.norm() > 0.0 {
+                        posture
+                            .get_or_insert(Posture {
+                                limit_gain: 0.0,
+                                preferred: None,
+                                preferred_gain: 0.0,
+                                extra: JointVector::zeros(),
+                            })
+                            .extra = away;
+                    }
+                }
                 let step = end_effector::step(
                     self.arm(),
                     &inp.right,
@@ -352,7 +414,7 @@ impl Teleop {
                     dt,
                 );
                 let mut out = self.finish_step(Mode::EndEffector, step, 0.0, 0.0);
-                out.posture_active = self.posture.is_some();
+                out.posture_active = posture.is_some();
                 out
             }
             (Mode::NullSpace, Some(anchor)) => {
@@ -370,7 +432,9 @@ impl Teleop {
                 let waiting = self.switcher.awaiting_release()
                     && (inp.right.clutch_value() > self.config.clutch.release
                         || inp.left.clutch_value() > self.config.clutch.release);
-                let status = if waiting {
+                let status = if waiting && self.contact {
+                    Status::with_pair(StatusCode::Collision, self.near_pair())
+                } else if waiting {
                     Status::of(StatusCode::ReclutchRequired)
                 } else if self.switcher.left_engaged() && inp.group.is_none() {
                     Status::of(StatusCode::NoGroupSelected)
@@ -399,6 +463,28 @@ impl Teleop {
             JointVector::zeros()
         };
         let mut status = status;
+        let cl = &self.config.clearance;
+        let guard = cl.enabled || self.contact;
+        let mut clearance_status = None;
+        if guard && mode != Mode::Hold {
+            if self.contact {
+                dq *= cl.escape_speed;
+            }
+            let policy = if mode == Mode::NullSpace {
+                ApproachPolicy::Scale
+            } else {
+                ApproachPolicy::Project
+            };
+            let limit = limit_approach(&mut dq, self.report.near(), cl, policy);
+            if let Some(pair) = limit.limited {
+                let code = if limit.stopped {
+                    StatusCode::ClearanceStop
+                } else {
+                    StatusCode::ClearanceNear
+                };
+                clearance_status = Some(Status::with_pair(code, Some(pair)));
+            }
+        }
         if !(self.dt.is_finite() && self.dt > 0.0) {
             // No valid period yet (a refused period): hold exactly where the command is.
             dq = JointVector::zeros();
@@ -415,6 +501,21 @@ impl Teleop {
                 status = Status::of(StatusCode::CartesianSpeedLimited);
             }
         }
+        // The shaper may carry on a motion while it brakes: never past a stop distance.
+        if guard && hold_stop_distance(&mut dq, self.report.near(), cl) && clearance_status.is_none() {
+            clearance_status = Some(Status::with_pair(StatusCode::ClearanceStop, self.near_pair()));
+        }
+        let overridable = matches!(
+            status.code,
+            StatusCode::Ok | StatusCode::CartesianSpeedLimited
+        );
+        if overridable && mode != Mode::Hold {
+            if let Some(s) = clearance_status {
+                status = s;
+            } else if self.contact {
+                status = Status::with_pair(StatusCode::ContactEscape, self.near_pair());
+            }
+        }
         if dq.norm() > 0.0 {
             let next = limits::clamp_step(&self.q_cmd, &dq, &self.chain);
             self.shaper.taken(&(next - self.q_cmd), self.dt);
@@ -422,11 +523,12 @@ impl Teleop {
             self.kin
                 .update(&self.chain, &self.q_cmd.as_slice()[..n])
                 .expect("finite, in range");
+            self.report = self.clearance.update(&self.chain, self.kin.frames());
         } else {
             self.shaper.reset();
         }
         let ee = &self.config.end_effector;
-        let feedback = self.monitor.evaluate(
+        let mut feedback = self.monitor.evaluate(
             &self.chain,
             &self.kin,
             &self.config.monitor,
@@ -436,6 +538,14 @@ impl Teleop {
             ),
             mode,
             status,
+        );
+        let state = self.clearance_state();
+        self.monitor.clearance(
+            &mut feedback,
+            &self.config.monitor,
+            state,
+            self.report.closest,
+            mode,
         );
         TeleopOutput {
             q_cmd: self.q_cmd,
@@ -512,7 +622,45 @@ impl Teleop {
         self.kin
             .update(&self.chain, &self.q_cmd.as_slice()[..n])
             .expect("finite, in range");
+        self.report = self.clearance.update(&self.chain, self.kin.frames());
         self.shaper.reset();
+    }
+
+    /// The closest pair, when it is inside its slow distance.
+    fn near_pair(&self) -> Option<(clearance::Body, clearance::Body)> {
+        self.report
+            .closest
+            .filter(|p| p.distance < self.config.clearance.thresholds(p.b).0)
+            .map(|p| (p.a, p.b))
+    }
+
+    /// Whether a pair is at or inside its stop distance.
+    fn inside_stop_distance(&self) -> bool {
+        let cl = &self.config.clearance;
+        self.report
+            .near()
+            .iter()
+            .any(|p| p.distance <= cl.thresholds(p.b).1)
+    }
+
+    /// The worst pair's state, for the indicator.
+    fn clearance_state(&self) -> ClearanceState {
+        let cl = &self.config.clearance;
+        if self.contact {
+            return ClearanceState::Contact;
+        }
+        let mut state = ClearanceState::Clear;
+        for p in self.report.near() {
+            let (slow, stop) = cl.thresholds(p.b);
+            // A pair stopped at its stop distance sits a fraction of a millimetre above it.
+            if p.distance <= stop + 5e-4 {
+                return ClearanceState::Stopped;
+            }
+            if p.distance < slow {
+                state = ClearanceState::Near;
+            }
+        }
+        state
     }
 
     fn arm(&self) -> Arm<'_> {

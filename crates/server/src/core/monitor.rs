@@ -3,6 +3,7 @@
 
 use selfmotion_kinematics::{Chain, KinematicsState, LimitSide, MAX_DOF, MAX_GROUPS};
 
+use super::clearance::Proximity;
 use super::config::MonitorConfig;
 use super::status::{Status, StatusCode};
 use super::switcher::Mode;
@@ -57,6 +58,8 @@ pub enum BarColor {
     Red = 1,
     /// The arm is at a singularity.
     Magenta = 2,
+    /// The arm is close to an obstacle, the floor or itself (clearance indicator only).
+    Amber = 3,
 }
 
 impl BarColor {
@@ -66,15 +69,78 @@ impl BarColor {
             BarColor::Green => "green",
             BarColor::Red => "red",
             BarColor::Magenta => "magenta",
+            BarColor::Amber => "amber",
         }
     }
 
     /// The colour with wire number `code` (as in the feedback message), if there is one.
     pub fn from_code(code: u8) -> Option<BarColor> {
-        [BarColor::Green, BarColor::Red, BarColor::Magenta]
+        [
+            BarColor::Green,
+            BarColor::Red,
+            BarColor::Magenta,
+            BarColor::Amber,
+        ]
             .into_iter()
             .find(|c| *c as u8 == code)
     }
+}
+
+/// How close the arm is to touching something (the worst pair).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[repr(u8)]
+pub enum ClearanceState {
+    /// Every pair is farther than its slow distance.
+    #[default]
+    Clear = 0,
+    /// A pair is inside its slow distance: approaches are slowed.
+    Near = 1,
+    /// A pair is at its stop distance: approaches are stopped.
+    Stopped = 2,
+    /// A contact was detected: holding, or backing away slowly.
+    Contact = 3,
+}
+
+impl ClearanceState {
+    /// `"clear"`, `"near"`, `"stopped"` or `"contact"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ClearanceState::Clear => "clear",
+            ClearanceState::Near => "near",
+            ClearanceState::Stopped => "stopped",
+            ClearanceState::Contact => "contact",
+        }
+    }
+
+    /// The state with wire number `code`, if there is one.
+    pub fn from_code(code: u8) -> Option<ClearanceState> {
+        [
+            ClearanceState::Clear,
+            ClearanceState::Near,
+            ClearanceState::Stopped,
+            ClearanceState::Contact,
+        ]
+        .into_iter()
+        .find(|s| *s as u8 == code)
+    }
+
+    /// The indicator colour: green, amber when near, red when stopped or in contact.
+    pub fn color(self) -> BarColor {
+        match self {
+            ClearanceState::Clear => BarColor::Green,
+            ClearanceState::Near => BarColor::Amber,
+            ClearanceState::Stopped | ClearanceState::Contact => BarColor::Red,
+        }
+    }
+}
+
+/// The clearance indicator of the feedback.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClearanceFeedback {
+    /// The worst pair's state.
+    pub state: ClearanceState,
+    /// The pair with the smallest distance (its witness points draw the console's line).
+    pub closest: Option<Proximity>,
 }
 
 /// Which hand (controller) something is for: a haptic pulse.
@@ -141,6 +207,8 @@ pub struct Feedback {
     pub group_residuals: [f64; MAX_GROUPS],
     /// Number of groups.
     pub groups: usize,
+    /// Distances to obstacles, the floor and the arm itself.
+    pub clearance: ClearanceFeedback,
 }
 
 impl Feedback {
@@ -156,6 +224,10 @@ impl Feedback {
             hints: [0; MAX_GROUPS],
             group_residuals: [1.0; MAX_GROUPS],
             groups,
+            clearance: ClearanceFeedback {
+                state: ClearanceState::Clear,
+                closest: None,
+            },
         }
     }
 }
@@ -164,6 +236,7 @@ impl Feedback {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Monitor {
     was_invalid: bool,
+    was_stopped: bool,
 }
 
 impl Monitor {
@@ -257,5 +330,32 @@ impl Monitor {
         }
         self.was_invalid = invalid;
         fb
+    }
+
+    /// Sets the clearance indicator of `fb`: `state` and the closest pair; plays a pulse on the
+    /// hand of `mode` in the cycle the arm reaches a stop distance or a contact (unless a limit
+    /// pulse plays already).
+    pub fn clearance(
+        &mut self,
+        fb: &mut Feedback,
+        config: &MonitorConfig,
+        state: ClearanceState,
+        closest: Option<Proximity>,
+        mode: Mode,
+    ) {
+        fb.clearance = ClearanceFeedback { state, closest };
+        let stopped = matches!(state, ClearanceState::Stopped | ClearanceState::Contact);
+        if stopped && !self.was_stopped && fb.haptic.is_none() {
+            fb.haptic = Some(HapticPulse {
+                hand: if mode == Mode::NullSpace {
+                    Side::Left
+                } else {
+                    Side::Right
+                },
+                amplitude: config.haptic_amplitude,
+                duration: config.haptic_duration_ms / 1000.0,
+            });
+        }
+        self.was_stopped = stopped;
     }
 }

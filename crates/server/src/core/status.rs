@@ -1,5 +1,7 @@
 //! Status codes a control cycle reports: why input was refused or why the arm stopped.
 
+use super::clearance::Body;
+
 /// Why the last control cycle did (or did not) move the arm. `Ok` is the only code under which
 /// the operator's command was executed unchanged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -46,11 +48,22 @@ pub enum StatusCode {
     /// The flange speed was limited to `shaping.cartesian_speed` / `angular_speed_deg` (the
     /// hand moves faster than the arm may follow); motion continues.
     CartesianSpeedLimited = 24,
+    /// Slowing down: a link is closer than `clearance.slow_distance` to an obstacle, the floor or
+    /// another link (the pair is in the status); motion away from it is not slowed.
+    ClearanceNear = 25,
+    /// Stopped before contact: a link is at `clearance.stop_distance` (the pair is in the
+    /// status); only motion that increases the distance is executed.
+    ClearanceStop = 26,
+    /// After a contact: backing away at `clearance.escape_speed`; motion that reduces the
+    /// clearance further is not executed.
+    ContactEscape = 27,
     /// The measured joint state has the wrong size or a non-finite value: holding.
     MeasuredStateInvalid = 30,
     /// The cycle period is not finite and positive (or longer than 1 s): holding.
     InvalidPeriod = 31,
-    /// The backend reports a collision: holding.
+    /// A contact (the backend reports one, or the clearance model finds the shapes touching):
+    /// holding until the clutch is released and pressed again; then only motion away from the
+    /// contact is allowed, slowly (`contact_escape`).
     Collision = 32,
     /// The backend failed (an external robot sent no state within its timeout, or an invalid
     /// one): holding.
@@ -68,7 +81,7 @@ pub enum StatusCode {
 
 impl StatusCode {
     /// Every code, in numeric order.
-    pub const ALL: [StatusCode; 25] = [
+    pub const ALL: [StatusCode; 28] = [
         StatusCode::Ok,
         StatusCode::NoInput,
         StatusCode::InputTimeout,
@@ -87,6 +100,9 @@ impl StatusCode {
         StatusCode::JointLimitActive,
         StatusCode::SingularityDamped,
         StatusCode::CartesianSpeedLimited,
+        StatusCode::ClearanceNear,
+        StatusCode::ClearanceStop,
+        StatusCode::ContactEscape,
         StatusCode::MeasuredStateInvalid,
         StatusCode::InvalidPeriod,
         StatusCode::Collision,
@@ -122,6 +138,9 @@ impl StatusCode {
             StatusCode::JointLimitActive => "joint_limit_active",
             StatusCode::SingularityDamped => "singularity_damped",
             StatusCode::CartesianSpeedLimited => "cartesian_speed_limited",
+            StatusCode::ClearanceNear => "clearance_near",
+            StatusCode::ClearanceStop => "clearance_stop",
+            StatusCode::ContactEscape => "contact_escape",
             StatusCode::MeasuredStateInvalid => "measured_state_invalid",
             StatusCode::InvalidPeriod => "invalid_period",
             StatusCode::Collision => "collision",
@@ -156,9 +175,12 @@ impl StatusCode {
             StatusCode::JointLimitActive => "joint held at its limit",
             StatusCode::SingularityDamped => "near a singularity (damped)",
             StatusCode::CartesianSpeedLimited => "moving at the speed limit",
+            StatusCode::ClearanceNear => "slowing down: close to an obstacle",
+            StatusCode::ClearanceStop => "stopped before contact — move away",
+            StatusCode::ContactEscape => "after a contact: backing away slowly",
             StatusCode::MeasuredStateInvalid => "robot state invalid — holding",
             StatusCode::InvalidPeriod => "bad control period — holding",
-            StatusCode::Collision => "stopped: collision",
+            StatusCode::Collision => "contact — release, clutch again and move away",
             StatusCode::BackendFault => "robot not ready or not answering — holding",
             StatusCode::Resynced => "robot back — re-synced; clutch again",
             StatusCode::TrackingDeviation => "arm off its command — re-synced; clutch again",
@@ -182,13 +204,18 @@ impl StatusCode {
     }
 }
 
-/// A status code plus, for joint-limit halts, the joint that stopped the arm.
+/// A status code plus, for joint-limit halts, the joint that stopped the arm, and for clearance
+/// statuses, the pair of bodies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Status {
     /// What happened.
     pub code: StatusCode,
     /// 0-based index of the joint at fault, for [`StatusCode::HaltJointLimit`].
     pub joint: Option<u8>,
+    /// The link and the body it is near or touches, for [`StatusCode::ClearanceNear`],
+    /// [`StatusCode::ClearanceStop`], [`StatusCode::ContactEscape`] and
+    /// [`StatusCode::Collision`] (`None` when a backend reports a contact the model does not see).
+    pub pair: Option<(Body, Body)>,
 }
 
 impl Status {
@@ -196,10 +223,33 @@ impl Status {
     pub const OK: Status = Status {
         code: StatusCode::Ok,
         joint: None,
+        pair: None,
     };
 
     /// A status without a joint.
     pub const fn of(code: StatusCode) -> Status {
-        Status { code, joint: None }
+        Status {
+            code,
+            joint: None,
+            pair: None,
+        }
+    }
+
+    /// A status naming the joint at fault.
+    pub const fn at_joint(code: StatusCode, joint: u8) -> Status {
+        Status {
+            code,
+            joint: Some(joint),
+            pair: None,
+        }
+    }
+
+    /// A clearance status naming its pair.
+    pub const fn with_pair(code: StatusCode, pair: Option<(Body, Body)>) -> Status {
+        Status {
+            code,
+            joint: None,
+            pair,
+        }
     }
 }

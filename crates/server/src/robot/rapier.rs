@@ -5,10 +5,15 @@ use rapier3d::prelude::{
     ColliderBuilder, ColliderHandle, GenericJointBuilder, JointAxesMask, JointAxis, MassProperties,
     MotorModel, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
-use selfmotion_kinematics::{Chain, JointKind, JointVector, LinkFrames, MAX_DOF, joint_vector};
+use selfmotion_kinematics::{
+    Chain, CollisionGeometry, JointKind, JointVector, LinkFrames, MAX_DOF,
+    joint_vector,
+};
 
 use super::{Backend, BackendError, check_command};
 use crate::config::SimulationConfig;
+use crate::core::clearance::obstacle_geometry;
+use crate::core::config::ObstacleConfig;
 use crate::core::MeasuredState;
 
 /// Motor targets stay this far inside the position limits (radians), so the motors never press a
@@ -16,8 +21,10 @@ use crate::core::MeasuredState;
 /// (tracking errors are a fraction of a milliradian).
 pub const LIMIT_MARGIN: f64 = 2e-3;
 
-/// Which body a collider belongs to (stored in `user_data`).
+/// Which body a collider belongs to (stored in `user_data`): a link index, the ground, or
+/// `OBSTACLE + k` for obstacle k.
 const GROUND: u128 = u128::MAX;
+const OBSTACLE: u128 = 1 << 32;
 
 /// The simulated arm. The URDF is the single source of truth: the same file gives the
 /// kinematics, the link masses and inertias, the joint limits and the collision geometry.
@@ -39,6 +46,7 @@ pub struct RapierBackend {
     state: MeasuredState,
     contact: Option<(u128, u128)>,
     link_names: Vec<String>,
+    obstacle_names: Vec<String>,
     /// Per link (0 = base): the body it is part of and its pose in that body's frame (massless,
     /// geometry-less links on fixed joints, such as a flange frame, are not simulated bodies).
     link_bodies: Vec<(RigidBodyHandle, nalgebra::IsometryMatrix3<f64>)>,
@@ -73,12 +81,24 @@ fn pose_of(iso: &nalgebra::IsometryMatrix3<f64>) -> DPose3 {
 
 impl RapierBackend {
     /// Builds the simulation of `chain` (its URDF) at joint positions `q0`, advancing `dt`
-    /// seconds per period.
+    /// seconds per period, with the floor of `config` and no other obstacle.
     pub fn new(
         chain: &Chain,
         q0: &[f64],
         dt: f64,
         config: &SimulationConfig,
+    ) -> Result<Self, BackendError> {
+        Self::with_obstacles(chain, q0, dt, config, &[])
+    }
+
+    /// Builds the simulation with the static `obstacles` (the `[[obstacles]]` of the server
+    /// configuration) as fixed colliders the arm collides with.
+    pub fn with_obstacles(
+        chain: &Chain,
+        q0: &[f64],
+        dt: f64,
+        config: &SimulationConfig,
+        obstacles: &[ObstacleConfig],
     ) -> Result<Self, BackendError> {
         let dof = chain.dof();
         if q0.len() != dof || q0.iter().any(|v| !v.is_finite()) {
@@ -132,8 +152,8 @@ impl RapierBackend {
         let base = world
             .bodies
             .insert(RigidBodyBuilder::fixed().can_sleep(false).build());
-        if let Some(l) = link(chain.base_link()).filter(|_| config.colliders) {
-            add_colliders(&mut world, l, base, 0)?;
+        if config.colliders {
+            add_colliders(&mut world, chain, chain.base_link(), 0, base)?;
         }
         let mut parent = base;
         let mut parent_offset = nalgebra::IsometryMatrix3::identity();
@@ -180,8 +200,8 @@ impl RapierBackend {
                 }
             }
             let body = world.bodies.insert(builder.build());
-            if let Some(l) = link(name).filter(|_| config.colliders) {
-                add_colliders(&mut world, l, body, link_names.len() as u128)?;
+            if config.colliders {
+                add_colliders(&mut world, chain, name, link_names.len(), body)?;
             }
             link_names.push(name.to_owned());
             link_bodies.push((body, nalgebra::IsometryMatrix3::identity()));
@@ -233,6 +253,16 @@ impl RapierBackend {
                     .build(),
             );
         }
+        for (k, o) in obstacles.iter().enumerate() {
+            let (builder, pose) = collider(&obstacle_geometry(o), &o.pose())
+                .ok_or_else(|| BackendError::Model(format!("obstacle `{}`", o.name)))?;
+            world.colliders.insert(
+                builder
+                    .position(pose)
+                    .user_data(OBSTACLE + k as u128)
+                    .build(),
+            );
+        }
         // Start at q0: displace the generalized coordinates and place the bodies.
         let (multibody, _) = world.multibody_joints.get_mut(joints[0]).expect("inserted");
         let mut displacement = vec![0.0; multibody.ndofs()];
@@ -267,17 +297,21 @@ impl RapierBackend {
             state: MeasuredState::at_rest(q0),
             contact: None,
             link_names,
+            obstacle_names: obstacles.iter().map(|o| o.name.clone()).collect(),
             link_bodies,
         };
         backend.read_state();
         Ok(backend)
     }
 
-    /// The two bodies in contact (link names, or `"ground"`), when the last step found one.
+    /// The two bodies in contact (link names, obstacle names or `"ground"`), when the last step
+    /// found one.
     pub fn contact(&self) -> Option<(&str, &str)> {
         let name = |id: u128| {
             if id == GROUND {
                 "ground"
+            } else if id >= OBSTACLE {
+                self.obstacle_names[(id - OBSTACLE) as usize].as_str()
             } else {
                 self.link_names[id as usize].as_str()
             }
@@ -318,9 +352,10 @@ impl RapierBackend {
             let owner =
                 |h: ColliderHandle| self.world.colliders.get(h).map_or(GROUND, |c| c.user_data);
             let (a, b) = (owner(pair.collider1), owner(pair.collider2));
-            let base_on_ground = (a == 0 && b == GROUND) || (a == GROUND && b == 0);
-            let adjacent = a != GROUND && b != GROUND && a.abs_diff(b) <= 1;
-            if !base_on_ground && !adjacent {
+            let fixed = |id: u128| id == GROUND || id >= OBSTACLE;
+            let base_on_fixed = (a == 0 && fixed(b)) || (fixed(a) && b == 0);
+            let adjacent = !fixed(a) && !fixed(b) && a.abs_diff(b) <= 1;
+            if !base_on_fixed && !adjacent {
                 self.contact = Some((a.min(b), a.max(b)));
                 break;
             }
@@ -329,42 +364,56 @@ impl RapierBackend {
     }
 }
 
-/// Colliders from a link's `<collision>` elements (density 0: the mass comes from `<inertial>`).
+/// A collider builder for a collision primitive, and its pose in the frame `origin` names
+/// (URDF cylinders run along z, rapier's along y).
+fn collider(
+    geometry: &CollisionGeometry,
+    origin: &nalgebra::IsometryMatrix3<f64>,
+) -> Option<(ColliderBuilder, DPose3)> {
+    let origin = pose_of(origin);
+    let z_up = DPose3::from_parts(
+        DVec3::ZERO,
+        DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
+    );
+    Some(match *geometry {
+        CollisionGeometry::Box { half_extents: h } => {
+            (ColliderBuilder::cuboid(h[0], h[1], h[2]), origin)
+        }
+        CollisionGeometry::Cylinder { radius, length } => {
+            (ColliderBuilder::cylinder(length / 2.0, radius), origin * z_up)
+        }
+        CollisionGeometry::Capsule { radius, length } => {
+            (ColliderBuilder::capsule_z(length / 2.0, radius), origin)
+        }
+        CollisionGeometry::Sphere { radius } => (ColliderBuilder::ball(radius), origin),
+        _ => return None,
+    })
+}
+
+/// Colliders of link `index` (numbered as [`CollisionShape::link`]) from the chain's collision
+/// elements (density 0: the mass comes from `<inertial>`).
+///
+/// [`CollisionShape::link`]: selfmotion_kinematics::CollisionShape::link
 fn add_colliders(
     world: &mut PhysicsWorld,
-    link: &urdf_rs::Link,
+    chain: &Chain,
+    name: &str,
+    index: usize,
     body: RigidBodyHandle,
-    owner: u128,
 ) -> Result<(), BackendError> {
-    for c in &link.collision {
-        let origin = DPose3::from_parts(vec3(c.origin.xyz.0), quat_rpy(c.origin.rpy.0));
-        // URDF cylinders and capsules run along z; rapier's along y.
-        let z_up = DPose3::from_parts(
-            DVec3::ZERO,
-            DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
-        );
-        let (builder, pose) = match &c.geometry {
-            urdf_rs::Geometry::Box { size } => (
-                ColliderBuilder::cuboid(size.0[0] / 2.0, size.0[1] / 2.0, size.0[2] / 2.0),
-                origin,
-            ),
-            urdf_rs::Geometry::Cylinder { radius, length } => (
-                ColliderBuilder::cylinder(length / 2.0, *radius),
-                origin * z_up,
-            ),
-            urdf_rs::Geometry::Capsule { radius, length } => {
-                (ColliderBuilder::capsule_z(length / 2.0, *radius), origin)
-            }
-            urdf_rs::Geometry::Sphere { radius } => (ColliderBuilder::ball(*radius), origin),
-            other => {
-                return Err(BackendError::Model(format!(
-                    "link `{}`: collision geometry {other:?} is not supported (use primitives)",
-                    link.name
-                )));
-            }
+    for c in chain.collision_shapes().iter().filter(|c| c.link == index) {
+        let Some((builder, pose)) = collider(&c.geometry, &c.origin) else {
+            return Err(BackendError::Model(format!(
+                "link `{name}`: collision geometry {:?} is not supported (use primitives)",
+                c.geometry
+            )));
         };
         world.colliders.insert_with_parent(
-            builder.density(0.0).position(pose).user_data(owner).build(),
+            builder
+                .density(0.0)
+                .position(pose)
+                .user_data(index as u128)
+                .build(),
             body,
             &mut world.bodies,
         );

@@ -8,7 +8,8 @@ use selfmotion_kinematics::Chain;
 use thiserror::Error;
 
 use super::{FeedbackMsg, MAX_JOINTS, RobotStateMsg};
-use crate::core::monitor::{BarColor, HapticPulse, JointStatus, Side};
+use crate::core::clearance::Body;
+use crate::core::monitor::{BarColor, ClearanceState, HapticPulse, JointStatus, Side};
 use crate::core::status::{Status, StatusCode};
 use crate::core::switcher::Mode;
 
@@ -124,8 +125,12 @@ pub struct State {
     pub joint_status: Vec<JointStatus>,
     /// Smallest singular value of the full Jacobian at the command.
     pub sigma_min: f64,
-    /// Whether links touch the floor or each other.
+    /// Whether the backend reports a contact.
     pub collision: bool,
+    /// The clearance indicator.
+    pub clearance: ClearanceState,
+    /// The pair with the smallest distance and that distance, m (`None`: nothing to be near).
+    pub closest: Option<(Body, Body, f64)>,
 }
 
 impl State {
@@ -179,10 +184,21 @@ impl State {
             status: Status {
                 code,
                 joint: u8::try_from(state.status_joint).ok(),
+                pair: Body::from_code(state.status_pair[0])
+                    .zip(Body::from_code(state.status_pair[1])),
             },
             joint_status,
             sigma_min: state.sigma_min,
             collision: state.collision != 0,
+            clearance: ClearanceState::from_code(state.clearance_state as u8)
+                .unwrap_or_default(),
+            closest: (state.has_closest != 0)
+                .then(|| {
+                    Body::from_code(state.closest_pair[0])
+                        .zip(Body::from_code(state.closest_pair[1]))
+                        .map(|(a, b)| (a, b, state.closest_distance))
+                })
+                .flatten(),
         })
     }
 }

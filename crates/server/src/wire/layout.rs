@@ -105,7 +105,14 @@ pub fn layouts() -> Vec<MessageLayout> {
                 robot_drives_active,
                 has_redundancy,
                 robot_tracking,
-                robot_redundancy
+                robot_redundancy,
+                status_pair,
+                clearance_state,
+                has_closest,
+                closest_pair,
+                closest_distance,
+                closest_point_a,
+                closest_point_b
             ]
         ),
         layout!(
@@ -124,7 +131,9 @@ pub fn layouts() -> Vec<MessageLayout> {
                 haptic_hand,
                 haptic_amplitude,
                 haptic_duration,
-                group_residuals
+                group_residuals,
+                clearance_state,
+                clearance_color
             ]
         ),
         layout!(

@@ -8,6 +8,7 @@ use selfmotion_kinematics::{JointVector, MAX_GROUPS};
 use serde::Serialize;
 
 use super::MAX_JOINTS;
+use crate::core::clearance::Body;
 use crate::core::{MeasuredState, TeleopOutput};
 use crate::cycle::CycleStats;
 
@@ -47,7 +48,7 @@ pub struct RobotStateMsg {
     pub target_orientation: [f64; 4],
     /// 1 when a target exists (end-effector or null-space mode).
     pub has_target: u32,
-    /// 1 when the backend reports contact.
+    /// 1 when the backend reports contact (the simulator, or a robot's collision detection).
     pub collision: u32,
     /// σ_min(J).
     pub sigma_min: f64,
@@ -97,6 +98,21 @@ pub struct RobotStateMsg {
     pub robot_tracking: f64,
     /// The redundancy value (FRI 2.x: A3, rad).
     pub robot_redundancy: f64,
+    /// The pair of a clearance status (`status` 25–27, 32): link and body as `Body` codes
+    /// (links 0–99, obstacles 100–199, floor 200; `u32::MAX` = none).
+    pub status_pair: [u32; 2],
+    /// The clearance indicator: 0 clear, 1 near, 2 stopped, 3 contact.
+    pub clearance_state: u32,
+    /// 1 when `closest_*` are valid (there is something to be near).
+    pub has_closest: u32,
+    /// The pair with the smallest distance (`Body` codes).
+    pub closest_pair: [u32; 2],
+    /// Its signed distance at the command, m (negative: penetrating).
+    pub closest_distance: f64,
+    /// Its witness point on the link, m, base frame.
+    pub closest_point_a: [f64; 3],
+    /// Its witness point on the other body, m, base frame.
+    pub closest_point_b: [f64; 3],
 }
 
 /// Operator feedback (service `selfmotion/feedback`), one per control cycle.
@@ -131,6 +147,10 @@ pub struct FeedbackMsg {
     pub haptic_duration: f64,
     /// Per group: share of the motion outside the group (0 = pure).
     pub group_residuals: [f64; MAX_GROUPS],
+    /// Clearance indicator: 0 clear, 1 near, 2 stopped, 3 contact.
+    pub clearance_state: u32,
+    /// Its colour: 0 green, 1 red, 3 amber.
+    pub clearance_color: u32,
 }
 
 fn quat(r: &nalgebra::Rotation3<f64>) -> [f64; 4] {
@@ -158,6 +178,7 @@ impl RobotStateMsg {
         stats: &CycleStats,
     ) -> Self {
         let report = measured.report.as_ref();
+        let closest = out.feedback.clearance.closest;
         let (target_position, target_orientation, has_target) = match &out.target {
             Some(t) => (t.translation.vector.into(), quat(&t.rotation), 1),
             None => ([0.0; 3], [0.0, 0.0, 0.0, 1.0], 0),
@@ -211,6 +232,16 @@ impl RobotStateMsg {
             has_redundancy: u32::from(report.and_then(|r| r.redundancy).is_some()),
             robot_tracking: report.map_or(0.0, |r| r.tracking),
             robot_redundancy: report.and_then(|r| r.redundancy).unwrap_or(0.0),
+            status_pair: out
+                .status
+                .pair
+                .map_or([Body::NONE_CODE; 2], |(a, b)| [a.code(), b.code()]),
+            clearance_state: out.feedback.clearance.state as u32,
+            has_closest: u32::from(closest.is_some()),
+            closest_pair: closest.map_or([Body::NONE_CODE; 2], |p| [p.a.code(), p.b.code()]),
+            closest_distance: closest.map_or(0.0, |p| p.distance),
+            closest_point_a: closest.map_or([0.0; 3], |p| p.point_a.into()),
+            closest_point_b: closest.map_or([0.0; 3], |p| p.point_b.into()),
         }
     }
 }
@@ -233,6 +264,8 @@ impl FeedbackMsg {
             haptic_amplitude: 0.0,
             haptic_duration: 0.0,
             group_residuals: f.group_residuals,
+            clearance_state: f.clearance.state as u32,
+            clearance_color: f.clearance.state.color() as u32,
         };
         for (i, j) in f.joints.iter().enumerate().take(f.dof) {
             msg.normalized[i] = j.normalized;

@@ -21,7 +21,7 @@ use super::build::{simulated_backend, start_recorder};
 use super::signals::ignore_stray_signals;
 use crate::config::ServerConfig;
 use crate::core::config::ConfigError;
-use crate::core::{MeasuredState, Teleop};
+use crate::core::MeasuredState;
 use crate::cycle::{Cycle, CycleStats, Pacer};
 use crate::ipc::IpcError;
 use crate::ipc::services::{RobotLinkPorts, ServerPorts, open_node, wait_until};
@@ -106,7 +106,7 @@ pub fn serve(
         config.period()
     };
     let mut recorder = start_recorder(config, record, &chain)?;
-    let mut cycle = Cycle::new(Teleop::new(chain.clone(), config.teleop.clone())?, backend);
+    let mut cycle = Cycle::new(config.teleop(&chain, &config.teleop)?, backend);
     for line in configure_realtime(
         config.loop_.realtime_priority,
         config.loop_.cpu,
