@@ -1,6 +1,8 @@
 //! `selfmotion demo`: the thesis scenario twice on the simulated arm, driven by the scripted
 //! operator — condition 1 end-effector control only, condition 2 with the null-space adjustment —
-//! and a third run beyond the thesis: end-effector control with the automatic posture task.
+//! and runs beyond the thesis: end-effector control with the automatic posture task, and the
+//! thesis path over a table with a shelf (`scenarios/thesis_with_table.toml`), by the operator
+//! alone and with the automatic obstacle-avoidance task.
 
 use std::path::Path;
 
@@ -9,7 +11,9 @@ use thiserror::Error;
 
 use super::build::{simulated_backend, start_recorder};
 use crate::config::ServerConfig;
+use crate::core::clearance::Body;
 use crate::core::config::ConfigError;
+use crate::core::status::StatusCode;
 use crate::cycle::{Cycle, CycleReport, CycleSink};
 use crate::record::{Offline, RecorderError, RecordingSummary};
 use crate::robot::BackendError;
@@ -64,16 +68,24 @@ pub struct ConditionSummary {
     pub null_space_drift: f64,
     /// Control cycles run.
     pub cycles: usize,
+    /// The scenario it ran.
+    pub scenario: String,
+    /// The smallest distance of the arm to an obstacle or the floor, m (at the command).
+    pub min_obstacle_clearance: Option<f64>,
+    /// Time the clearance check slowed or stopped the arm, s.
+    pub slowed_time: f64,
+    /// Whether the simulated arm touched anything.
+    pub contact: bool,
 }
 
 /// The whole demo.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DemoSummary {
-    /// Scenario name.
+    /// The thesis scenario's name (the first three conditions).
     pub scenario: String,
     /// Backend used.
     pub backend: String,
-    /// Both conditions.
+    /// Every condition, in the order run.
     pub conditions: Vec<ConditionSummary>,
     /// The recording, when one was written.
     pub recording: Option<RecordingSummary>,
@@ -83,54 +95,88 @@ pub struct DemoSummary {
 /// previous one in time).
 pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSummary, DemoError> {
     let chain = config.chain()?;
-    let scenario = Scenario::thesis();
-    let (start, end) = scenario
-        .path(&chain)
-        .map_err(|e| ConfigError::InvalidValue {
-            field: "robot",
+    let thesis_scenario = Scenario::thesis();
+    let table_scenario =
+        Scenario::from_toml(TABLE_SCENARIO).map_err(|e| ConfigError::InvalidValue {
+            field: "scenario",
             reason: e.to_string(),
         })?;
     let dt = config.period();
-    // Conditions 1 and 2 are the thesis' (no automatic task); condition 3 adds it.
-    let mut with_posture = config.teleop.clone();
-    with_posture.posture.enabled = true;
+    // Conditions 1 and 2 are the thesis' (no automatic task); the others add one.
     let mut thesis = config.teleop.clone();
     thesis.posture.enabled = false;
-    let teleop = config.teleop(&chain, &thesis)?;
-    let fresh_arm = || {
-        simulated_backend(config, &chain, &scenario.q_start())?.ok_or(DemoError::ExternalBackend)
-    };
-    let mut cycle = Cycle::new(teleop, fresh_arm()?);
+    thesis.clearance.avoidance = false;
+    let mut with_posture = thesis.clone();
+    with_posture.posture.enabled = true;
+    let mut with_avoidance = thesis.clone();
+    with_avoidance.clearance.avoidance = true;
     let mut recorder = start_recorder(config, record, &chain)?;
     let script = OperatorScript::default();
     let mut conditions = Vec::new();
-    for (index, (name, strategy, core)) in [
-        ("end_effector_only", Strategy::EndEffectorOnly, &thesis),
-        ("null_space_adjustment", Strategy::NullSpaceAdjust, &thesis),
+    let mut cycle: Option<Cycle> = None;
+    for (name, scenario, strategy, core) in [
+        (
+            "end_effector_only",
+            &thesis_scenario,
+            Strategy::EndEffectorOnly,
+            &thesis,
+        ),
+        (
+            "null_space_adjustment",
+            &thesis_scenario,
+            Strategy::NullSpaceAdjust,
+            &thesis,
+        ),
         (
             "end_effector_with_posture",
+            &thesis_scenario,
             Strategy::EndEffectorOnly,
             &with_posture,
         ),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        if index > 0 {
-            cycle.replace(config.teleop(&chain, core)?, fresh_arm()?);
-        }
-        let mut failure = FirstFailure(None);
+        (
+            "table_end_effector_only",
+            &table_scenario,
+            Strategy::EndEffectorOnly,
+            &thesis,
+        ),
+        (
+            "table_with_avoidance",
+            &table_scenario,
+            Strategy::EndEffectorOnly,
+            &with_avoidance,
+        ),
+    ] {
+        // The scenario's obstacles join the configuration's, for the core and the simulated arm.
+        let mut scene = config.clone();
+        scene.obstacles.extend(scenario.obstacles.iter().cloned());
+        let (start, end) = scenario
+            .path(&chain)
+            .map_err(|e| ConfigError::InvalidValue {
+                field: "robot",
+                reason: e.to_string(),
+            })?;
+        let teleop = scene.teleop(&chain, core)?;
+        let arm = simulated_backend(&scene, &chain, &scenario.q_start())?
+            .ok_or(DemoError::ExternalBackend)?;
+        let cycle = match &mut cycle {
+            Some(c) => {
+                c.replace(teleop, arm);
+                c
+            }
+            None => cycle.insert(Cycle::new(teleop, arm)),
+        };
+        let mut watch = Watch::new(dt);
         // Offline and faster than real time: a recording waits for the writer rather than drop.
         let recording = recorder.as_mut().map(|r| Offline::new(r, 1));
         let result = run_trial(
-            &mut cycle,
-            &scenario,
+            cycle,
+            scenario,
             strategy,
             &script,
             dt,
-            &mut (&mut failure, recording),
+            &mut (&mut watch, recording),
         );
-        if let Some(e) = failure.0 {
+        if let Some(e) = watch.failure {
             return Err(e.into());
         }
         let ta = trajectory_accuracy(&result.path, &start, &end, 30, 0.005)?;
@@ -146,6 +192,13 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
             adjustments: result.adjustments,
             null_space_drift: result.null_space_drift,
             cycles: result.path.len(),
+            scenario: scenario.name.clone(),
+            min_obstacle_clearance: watch
+                .min_clearance
+                .is_finite()
+                .then_some(watch.min_clearance),
+            slowed_time: watch.slowed_time,
+            contact: watch.contact,
         });
     }
     let recording = match recorder {
@@ -153,7 +206,7 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
         None => None,
     };
     Ok(DemoSummary {
-        scenario: scenario.name,
+        scenario: thesis_scenario.name,
         backend: config.backend.as_str().into(),
         conditions,
         recording,
@@ -171,7 +224,11 @@ impl std::fmt::Display for DemoSummary {
             let title = match c.condition.as_str() {
                 "end_effector_only" => "condition 1 — end-effector control only",
                 "null_space_adjustment" => "condition 2 — with null-space adjustment (group 1)",
-                _ => "beyond the thesis — end-effector control with the automatic posture task",
+                "end_effector_with_posture" => {
+                    "beyond the thesis — end-effector control with the automatic posture task"
+                }
+                "table_end_effector_only" => "with a table and a shelf — end-effector control only",
+                _ => "with a table and a shelf — end-effector control with obstacle avoidance",
             };
             writeln!(f, "\n{title}")?;
             writeln!(
@@ -207,6 +264,19 @@ impl std::fmt::Display for DemoSummary {
                 None => writeln!(f, "  {:<26} — (not completed)", "completion time")?,
             }
             writeln!(f, "  {:<26} {}", "null-space adjustments", c.adjustments)?;
+            if c.scenario != self.scenario {
+                match c.min_obstacle_clearance {
+                    Some(d) => writeln!(f, "  {:<26} {:.1} mm", "closest to an obstacle", d * 1e3)?,
+                    None => writeln!(f, "  {:<26} —", "closest to an obstacle")?,
+                }
+                writeln!(f, "  {:<26} {:.2} s", "slowed by clearance", c.slowed_time)?;
+                writeln!(
+                    f,
+                    "  {:<26} {}",
+                    "contact",
+                    if c.contact { "yes" } else { "none" }
+                )?;
+            }
         }
         if let Some(r) = &self.recording {
             writeln!(f, "\n{r}")?;
@@ -215,13 +285,48 @@ impl std::fmt::Display for DemoSummary {
     }
 }
 
-/// Keeps the first backend failure of a trial (the simulated arm should never fail).
-struct FirstFailure(Option<BackendError>);
+/// The embedded `scenarios/thesis_with_table.toml`.
+pub const TABLE_SCENARIO: &str = include_str!("../../../../scenarios/thesis_with_table.toml");
 
-impl CycleSink for FirstFailure {
-    fn cycle(&mut self, report: &CycleReport) {
-        if self.0.is_none() {
-            self.0.clone_from(&report.backend_error);
+/// Watches a trial: the first backend failure (the simulated arm should never fail), the
+/// clearance to obstacles, the time slowed by it, and any contact.
+struct Watch {
+    dt: f64,
+    failure: Option<BackendError>,
+    min_clearance: f64,
+    slowed_time: f64,
+    contact: bool,
+}
+
+impl Watch {
+    fn new(dt: f64) -> Self {
+        Watch {
+            dt,
+            failure: None,
+            min_clearance: f64::INFINITY,
+            slowed_time: 0.0,
+            contact: false,
         }
+    }
+}
+
+impl CycleSink for Watch {
+    fn cycle(&mut self, report: &CycleReport) {
+        if self.failure.is_none() {
+            self.failure.clone_from(&report.backend_error);
+        }
+        let out = &report.output;
+        if let Some(p) = out.feedback.clearance.closest
+            && !matches!(p.b, Body::Link(_))
+        {
+            self.min_clearance = self.min_clearance.min(p.distance);
+        }
+        if matches!(
+            out.status.code,
+            StatusCode::ClearanceNear | StatusCode::ClearanceStop
+        ) {
+            self.slowed_time += self.dt;
+        }
+        self.contact |= report.measured.collision;
     }
 }

@@ -401,7 +401,11 @@ impl Clearance {
             };
             shapes.push(LinkShape {
                 link: s.link,
-                origin: if rotate { s.origin * y_to_z() } else { s.origin },
+                origin: if rotate {
+                    s.origin * y_to_z()
+                } else {
+                    s.origin
+                },
                 shape,
                 radius: s.geometry.bounding_radius().unwrap_or(0.0),
                 pose: Pose::IDENTITY,
@@ -590,12 +594,7 @@ impl Clearance {
                 let h = self.floor.unwrap_or(0.0);
                 let lowest = s.shape.support().support_point(&s.pose, -Vector::Z);
                 let pa = to_na(lowest);
-                (
-                    Body::Floor,
-                    pa,
-                    Vector3::new(pa.x, pa.y, h),
-                    Vector3::z(),
-                )
+                (Body::Floor, pa, Vector3::new(pa.x, pa.y, h), Vector3::z())
             }
             Other::Shape(j) => {
                 let t = self.shapes[j];

@@ -397,7 +397,12 @@ impl ObstacleConfig {
                 reason: "every obstacle needs a name".into(),
             });
         }
-        if self.position.iter().chain(&self.rpy_deg).any(|v| !v.is_finite()) {
+        if self
+            .position
+            .iter()
+            .chain(&self.rpy_deg)
+            .any(|v| !v.is_finite())
+        {
             return Err(bad("position and rpy_deg must be finite".into()));
         }
         let ok = |v: f64| v.is_finite() && v > 0.0;
@@ -411,10 +416,9 @@ impl ObstacleConfig {
                 ok(self.radius),
                 !(self.size == [0.0; 3] && unused(self.length)),
             ),
-            ObstacleShape::Cylinder | ObstacleShape::Capsule => (
-                ok(self.radius) && ok(self.length),
-                self.size != [0.0; 3],
-            ),
+            ObstacleShape::Cylinder | ObstacleShape::Capsule => {
+                (ok(self.radius) && ok(self.length), self.size != [0.0; 3])
+            }
         };
         let what = match self.shape {
             ObstacleShape::Box => "a box needs `size` (three positive edge lengths, m) only",

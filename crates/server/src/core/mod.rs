@@ -25,9 +25,7 @@ use selfmotion_kinematics::{Chain, Damping, JointGroups, JointVector, Kinematics
 
 pub use measured::{MeasuredState, RobotReport};
 
-use clearance::{
-    ApproachPolicy, Clearance, ClearanceReport, hold_stop_distance, limit_approach,
-};
+use clearance::{ApproachPolicy, Clearance, ClearanceReport, hold_stop_distance, limit_approach};
 use config::{ConfigError, ObstacleConfig, TeleopConfig};
 use end_effector::{Anchor, Arm, Posture, Step};
 use input::{Hand, OperatorInput};
@@ -502,8 +500,14 @@ impl Teleop {
             }
         }
         // The shaper may carry on a motion while it brakes: never past a stop distance.
-        if guard && hold_stop_distance(&mut dq, self.report.near(), cl) && clearance_status.is_none() {
-            clearance_status = Some(Status::with_pair(StatusCode::ClearanceStop, self.near_pair()));
+        if guard
+            && hold_stop_distance(&mut dq, self.report.near(), cl)
+            && clearance_status.is_none()
+        {
+            clearance_status = Some(Status::with_pair(
+                StatusCode::ClearanceStop,
+                self.near_pair(),
+            ));
         }
         let overridable = matches!(
             status.code,

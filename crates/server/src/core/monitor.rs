@@ -81,8 +81,8 @@ impl BarColor {
             BarColor::Magenta,
             BarColor::Amber,
         ]
-            .into_iter()
-            .find(|c| *c as u8 == code)
+        .into_iter()
+        .find(|c| *c as u8 == code)
     }
 }
 

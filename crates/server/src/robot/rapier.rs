@@ -6,15 +6,14 @@ use rapier3d::prelude::{
     MotorModel, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 use selfmotion_kinematics::{
-    Chain, CollisionGeometry, JointKind, JointVector, LinkFrames, MAX_DOF,
-    joint_vector,
+    Chain, CollisionGeometry, JointKind, JointVector, LinkFrames, MAX_DOF, joint_vector,
 };
 
 use super::{Backend, BackendError, check_command};
 use crate::config::SimulationConfig;
+use crate::core::MeasuredState;
 use crate::core::clearance::obstacle_geometry;
 use crate::core::config::ObstacleConfig;
-use crate::core::MeasuredState;
 
 /// Motor targets stay this far inside the position limits (radians), so the motors never press a
 /// joint into its (slightly soft) limit constraint and no joint is ever driven past a limit
@@ -379,9 +378,10 @@ fn collider(
         CollisionGeometry::Box { half_extents: h } => {
             (ColliderBuilder::cuboid(h[0], h[1], h[2]), origin)
         }
-        CollisionGeometry::Cylinder { radius, length } => {
-            (ColliderBuilder::cylinder(length / 2.0, radius), origin * z_up)
-        }
+        CollisionGeometry::Cylinder { radius, length } => (
+            ColliderBuilder::cylinder(length / 2.0, radius),
+            origin * z_up,
+        ),
         CollisionGeometry::Capsule { radius, length } => {
             (ColliderBuilder::capsule_z(length / 2.0, radius), origin)
         }

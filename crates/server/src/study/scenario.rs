@@ -6,6 +6,8 @@ use thiserror::Error;
 
 use selfmotion_kinematics::{Chain, KinematicsError};
 
+use crate::core::config::{ObstacleConfig, validate_obstacles};
+
 /// The embedded `scenarios/thesis_front_to_back.toml`.
 pub const THESIS_SCENARIO: &str = include_str!("../../../../scenarios/thesis_front_to_back.toml");
 
@@ -47,6 +49,10 @@ pub struct Scenario {
     pub sphere_radius: f64,
     /// Speed of the scripted operator's hand along the path, m/s.
     pub hand_speed: f64,
+    /// Obstacles of the scenario's workspace (`[[obstacles]]`, as in the server configuration),
+    /// added to the configuration's own when the scenario runs.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleConfig>,
 }
 
 impl Scenario {
@@ -80,6 +86,10 @@ impl Scenario {
                 reason: "must be finite".into(),
             });
         }
+        validate_obstacles(&s.obstacles).map_err(|e| ScenarioError::InvalidValue {
+            field: "obstacles",
+            reason: e.to_string(),
+        })?;
         Ok(s)
     }
 

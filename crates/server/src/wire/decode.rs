@@ -190,8 +190,7 @@ impl State {
             joint_status,
             sigma_min: state.sigma_min,
             collision: state.collision != 0,
-            clearance: ClearanceState::from_code(state.clearance_state as u8)
-                .unwrap_or_default(),
+            clearance: ClearanceState::from_code(state.clearance_state as u8).unwrap_or_default(),
             closest: (state.has_closest != 0)
                 .then(|| {
                     Body::from_code(state.closest_pair[0])
