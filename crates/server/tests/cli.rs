@@ -53,8 +53,21 @@ fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
     assert_eq!(c[1]["completed"], true);
     assert!(c[1]["completion_time"].as_f64().unwrap() > 0.0);
     let rec = &summary["recording"];
-    assert_eq!(c.len(), 3, "the thesis' two conditions and the posture run");
+    assert_eq!(
+        c.len(),
+        5,
+        "the thesis' two conditions, the posture run and the table runs"
+    );
     assert_eq!(c[2]["condition"], "end_effector_with_posture");
+    // The table scenario: nothing touched, the baseline slowed by the shelf, the avoidance
+    // task kept farther from it.
+    assert_eq!(c[3]["scenario"], "thesis_with_table");
+    let (alone, avoiding) = (&c[3], &c[4]);
+    assert_eq!(alone["contact"], false);
+    assert_eq!(avoiding["contact"], false);
+    assert!(alone["slowed_time"].as_f64().unwrap() > 0.0);
+    let clearance = |c: &serde_json::Value| c["min_obstacle_clearance"].as_f64().unwrap();
+    assert!(clearance(alone) >= 0.009 && clearance(avoiding) > clearance(alone));
     let cycles: u64 = c.iter().map(|c| c["cycles"].as_u64().unwrap()).sum();
     assert_eq!(rec["state"].as_u64().unwrap(), cycles);
     assert_eq!(rec["dropped"].as_u64().unwrap(), 0);

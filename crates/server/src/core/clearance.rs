@@ -26,6 +26,9 @@ use super::config::{ClearanceConfig, ObstacleConfig, ObstacleShape};
 
 /// Most pairs closer than the slow distance a report keeps (the closest ones).
 pub const MAX_NEAR: usize = 16;
+/// A pair this close above its stop distance counts as stopped there, m (the approach scaling
+/// only ever brings it there asymptotically).
+pub const STOP_BAND: f64 = 5e-4;
 /// Most obstacles a scene may hold.
 pub const MAX_OBSTACLES: usize = 64;
 
@@ -706,6 +709,34 @@ pub fn avoidance_velocity(near: &[Proximity], config: &ClearanceConfig) -> Joint
     v
 }
 
+/// After a contact: scales `dq` (a step over `dt`) so that no joint moves faster than `factor`
+/// of its velocity limit and the flange no faster than `factor · cartesian_speed`.
+pub fn cap_escape_speed(
+    dq: &mut JointVector,
+    chain: &Chain,
+    jacobian: &selfmotion_kinematics::Jacobian,
+    dt: f64,
+    factor: f64,
+    cartesian_speed: f64,
+) {
+    let mut scale: f64 = 1.0;
+    for (i, joint) in chain.joints().iter().enumerate() {
+        let max = factor * joint.limits.velocity * dt;
+        if dq[i].abs() > max {
+            scale = scale.min(max / dq[i].abs());
+        }
+    }
+    let v = jacobian.apply(dq);
+    let linear = v.fixed_rows::<3>(0).norm();
+    let max = factor * cartesian_speed * dt;
+    if linear > max {
+        scale = scale.min(max / linear);
+    }
+    if scale < 1.0 {
+        *dq *= scale;
+    }
+}
+
 /// What [`limit_approach`] did to a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ApproachLimit {
@@ -718,11 +749,11 @@ pub struct ApproachLimit {
 /// How [`limit_approach`] takes out an approach.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ApproachPolicy {
-    /// Remove only the approaching component along each pair's gradient (end-effector control:
-    /// the flange may slide along an obstacle).
+    /// Remove only the approaching component along each pair's gradient (end-effector control
+    /// with `clearance.slide`: the flange may slide along an obstacle).
     Project,
-    /// Scale the whole step (null-space control: keeps the motion a self-motion, so the flange
-    /// stays where it is).
+    /// Scale the whole step (the default; in null-space control it keeps the motion a
+    /// self-motion, so the flange stays where it is).
     Scale,
 }
 
@@ -766,7 +797,7 @@ pub fn limit_approach(
             if ratio < 1.0 - 1e-12 && ratio < worst {
                 worst = ratio;
                 result.limited = Some((p.a, p.b));
-                result.stopped = p.distance <= stop;
+                result.stopped = p.distance <= stop + STOP_BAND;
             }
         }
     }

@@ -268,7 +268,13 @@ pub struct ClearanceConfig {
     /// Link pairs never checked against each other (URDF link names), like an SRDF's disabled
     /// collisions.
     pub ignore_pairs: Vec<[String; 2]>,
-    /// After a contact, the speed factor for backing away (default 0.25).
+    /// End-effector control slides along an obstacle instead of stopping (default false): only
+    /// the approaching component of a step is taken out, so the flange moves sideways while the
+    /// hand pushes on — the farther the hand, the faster (the controller chases its target).
+    /// Null-space control always stops (sliding would move the flange).
+    pub slide: bool,
+    /// After a contact, backing away is limited to this share of the joint velocity limits and
+    /// of `shaping.cartesian_speed` (default 0.25).
     pub escape_speed: f64,
     /// The automatic obstacle-avoidance task of end-effector control (default false): the null
     /// space of the 6 × n Jacobian pushes the links away from the obstacles within
@@ -307,6 +313,7 @@ impl Default for ClearanceConfig {
             self_collision: true,
             ignore_pairs: Vec::new(),
             escape_speed: 0.25,
+            slide: false,
             avoidance: false,
             avoidance_distance: 0.15,
             avoidance_speed: 0.1,

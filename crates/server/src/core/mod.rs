@@ -466,12 +466,19 @@ impl Teleop {
         let mut clearance_status = None;
         if guard && mode != Mode::Hold {
             if self.contact {
-                dq *= cl.escape_speed;
+                clearance::cap_escape_speed(
+                    &mut dq,
+                    &self.chain,
+                    self.kin.jacobian(),
+                    self.dt,
+                    cl.escape_speed,
+                    self.config.shaping.cartesian_speed,
+                );
             }
-            let policy = if mode == Mode::NullSpace {
-                ApproachPolicy::Scale
-            } else {
+            let policy = if mode == Mode::EndEffector && cl.slide {
                 ApproachPolicy::Project
+            } else {
+                ApproachPolicy::Scale
             };
             let limit = limit_approach(&mut dq, self.report.near(), cl, policy);
             if let Some(pair) = limit.limited {
@@ -657,7 +664,7 @@ impl Teleop {
         for p in self.report.near() {
             let (slow, stop) = cl.thresholds(p.b);
             // A pair stopped at its stop distance sits a fraction of a millimetre above it.
-            if p.distance <= stop + 5e-4 {
+            if p.distance <= stop + clearance::STOP_BAND {
                 return ClearanceState::Stopped;
             }
             if p.distance < slow {

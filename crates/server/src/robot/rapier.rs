@@ -25,6 +25,9 @@ pub const LIMIT_MARGIN: f64 = 2e-3;
 const GROUND: u128 = u128::MAX;
 const OBSTACLE: u128 = 1 << 32;
 
+/// A contact impulse above this (N·s, per step) counts as touching.
+pub const CONTACT_IMPULSE: f64 = 1e-9;
+
 /// The simulated arm. The URDF is the single source of truth: the same file gives the
 /// kinematics, the link masses and inertias, the joint limits and the collision geometry.
 pub struct RapierBackend {
@@ -345,7 +348,12 @@ impl RapierBackend {
         }
         self.contact = None;
         for pair in self.world.narrow_phase.contact_pairs() {
-            if !pair.has_any_active_contact() {
+            // Rapier keeps speculative contacts within its prediction distance (2 cm), and may
+            // recycle a pressed pair's contact data: only shapes that push on each other (the
+            // solver applied an impulse) count as touching.
+            let touching =
+                pair.has_any_active_contact() && pair.total_impulse_magnitude() > CONTACT_IMPULSE;
+            if !touching {
                 continue;
             }
             let owner =
