@@ -110,6 +110,13 @@ class RobotStateMsg(ctypes.Structure):
         ("has_redundancy", ctypes.c_uint32),
         ("robot_tracking", _F64),
         ("robot_redundancy", _F64),
+        ("status_pair", ctypes.c_uint32 * 2),
+        ("clearance_state", ctypes.c_uint32),
+        ("has_closest", ctypes.c_uint32),
+        ("closest_pair", ctypes.c_uint32 * 2),
+        ("closest_distance", _F64),
+        ("closest_point_a", _F64 * 3),
+        ("closest_point_b", _F64 * 3),
     ]
 
     @staticmethod
@@ -134,6 +141,8 @@ class FeedbackMsg(ctypes.Structure):
         ("haptic_amplitude", _F64),
         ("haptic_duration", _F64),
         ("group_residuals", _F64 * MAX_GROUPS),
+        ("clearance_state", ctypes.c_uint32),
+        ("clearance_color", ctypes.c_uint32),
     ]
 
     @staticmethod

@@ -64,6 +64,7 @@ async function main() {
     setStatusTexts(w.statuses);
     panel.setup(w.robot.joints, w.robot.lower, w.robot.upper, w.robot.groups);
     scene.setScenario(w.scenario);
+    scene.setObstacles(w.obstacles);
     fetch('robot.urdf')
       .then((r) => r.text())
       .then((text) => {
@@ -84,6 +85,7 @@ async function main() {
   connection.addEventListener('state', (e) => {
     const s = e.detail;
     scene.setJoints(connection.welcome?.robot.joints ?? [], s.q);
+    scene.setClearance(s.clearance);
     panel.update(s, connection.latency, connection.role);
     const h = s.feedback?.haptic;
     if (h) xr.pulse(h.hand, h.amplitude, h.duration);

@@ -106,11 +106,14 @@ export class Panel {
     const q = (sel) => this.root.querySelector(sel);
     q('#mode').textContent = state.mode.replace('_', '-');
     const auto = state.posture ? ' · automatic posture' : '';
+    const cl = state.clearance;
+    const clearance =
+      cl?.closest && cl.state !== 'clear' ? ` · ${(cl.closest.distance * 1000).toFixed(0)} mm clearance` : '';
     const r = state.robot;
     const robot = r
       ? ` · robot ${r.session.replaceAll('_', ' ')}, quality ${r.quality}${r.safety_stop ? ', SAFETY STOP' : ''}${r.drives_active ? '' : ', drives off'}`
       : '';
-    q('#status').textContent = describeStatus(state.status, state.status_joint, this.names) + auto + robot;
+    q('#status').textContent = describeStatus(state.status, state.status_joint, this.names) + auto + clearance + robot;
     q('#status').dataset.status = state.status;
     q('#latency').textContent = latencyMs == null ? '—' : `${latencyMs.toFixed(1)} ms`;
     q('#role').textContent = role;

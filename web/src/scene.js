@@ -91,6 +91,47 @@ export class Scene {
     sphere(e, 0xdd2222);
   }
 
+  /** The configured obstacles (welcome.obstacles), translucent grey, robot frame. */
+  setObstacles(obstacles) {
+    for (const o of obstacles ?? []) {
+      let geometry;
+      if (o.shape === 'box') geometry = new THREE.BoxGeometry(...o.size);
+      else if (o.shape === 'sphere') geometry = new THREE.SphereGeometry(o.radius, 24, 16);
+      else if (o.shape === 'cylinder') geometry = new THREE.CylinderGeometry(o.radius, o.radius, o.length, 24);
+      else geometry = new THREE.CapsuleGeometry(o.radius, o.length, 8, 16);
+      const mesh = new THREE.Mesh(
+        geometry,
+        new THREE.MeshStandardMaterial({ color: 0x8a8f99, transparent: true, opacity: 0.5 }),
+      );
+      mesh.position.set(...o.position);
+      mesh.quaternion.set(...o.orientation);
+      // three.js cylinders and capsules run along y, the configuration's along z.
+      if (o.shape === 'cylinder' || o.shape === 'capsule') {
+        mesh.quaternion.multiply(new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), Math.PI / 2));
+      }
+      mesh.name = `obstacle:${o.name}`;
+      this.robotRoot.add(mesh);
+    }
+  }
+
+  /** The closest-distance line (state.clearance), shown while the arm is near something. */
+  setClearance(clearance) {
+    if (!this.clearanceLine) {
+      const geometry = new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(), new THREE.Vector3()]);
+      this.clearanceLine = new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: 0xffa000 }));
+      this.clearanceLine.name = 'clearance';
+      this.robotRoot.add(this.clearanceLine);
+    }
+    const near = clearance && clearance.state !== 'clear' && clearance.closest;
+    this.clearanceLine.visible = Boolean(near);
+    if (!near) return;
+    const p = this.clearanceLine.geometry.attributes.position;
+    p.setXYZ(0, ...clearance.closest.a);
+    p.setXYZ(1, ...clearance.closest.b);
+    p.needsUpdate = true;
+    this.clearanceLine.material.color.set(clearance.state === 'near' ? 0xffa000 : 0xff2020);
+  }
+
   /** A small axes marker for a virtual hand (robot frame pose). */
   setHand(name, position, quaternion, active) {
     let h = this.hands[name];

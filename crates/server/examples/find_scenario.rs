@@ -60,6 +60,7 @@ fn main() {
             path_end: end,
             sphere_radius: 0.03,
             hand_speed: 0.1,
+            obstacles: Vec::new(),
         };
         let cycle = || {
             Cycle::new(

@@ -68,8 +68,10 @@ struct Referee {
 impl Referee {
     fn new(obstacles: &[ObstacleConfig]) -> Self {
         let chain = Chain::iiwa7();
-        let mut config = ClearanceConfig::default();
-        config.self_collision = false;
+        let config = ClearanceConfig {
+            self_collision: false,
+            ..Default::default()
+        };
         Referee {
             clearance: Clearance::new(&chain, &config, obstacles).unwrap(),
             frames: LinkFrames::new(&chain),

@@ -66,13 +66,33 @@ pub fn start_recorder(
     path: Option<&Path>,
     chain: &Chain,
 ) -> Result<Option<Recorder>, RecorderError> {
+    start_recorder_with(config, path, chain, &[])
+}
+
+/// As [`start_recorder`], with more obstacles recorded (a scenario's, under
+/// `obstacles.<scenario>`): the session metadata holds the configuration's obstacles as JSON
+/// under `obstacles`.
+pub fn start_recorder_with(
+    config: &ServerConfig,
+    path: Option<&Path>,
+    chain: &Chain,
+    scenarios: &[&crate::study::scenario::Scenario],
+) -> Result<Option<Recorder>, RecorderError> {
+    let mut metadata = config.recording.metadata.clone();
+    let json = |o| serde_json::to_string(o).unwrap_or_default();
+    if !config.obstacles.is_empty() {
+        metadata.insert("obstacles".into(), json(&config.obstacles));
+    }
+    for s in scenarios.iter().filter(|s| !s.obstacles.is_empty()) {
+        metadata.insert(format!("obstacles.{}", s.name), json(&s.obstacles));
+    }
     path.map(|p| {
         Recorder::start_with_metadata(
             p,
             chain,
             config.recording.ring_capacity,
             config.recording.tf_every,
-            &config.recording.metadata,
+            &metadata,
         )
     })
     .transpose()

@@ -9,7 +9,7 @@ use std::path::Path;
 use serde::Serialize;
 use thiserror::Error;
 
-use super::build::{simulated_backend, start_recorder};
+use super::build::{simulated_backend, start_recorder_with};
 use crate::config::ServerConfig;
 use crate::core::clearance::Body;
 use crate::core::config::ConfigError;
@@ -110,7 +110,7 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
     with_posture.posture.enabled = true;
     let mut with_avoidance = thesis.clone();
     with_avoidance.clearance.avoidance = true;
-    let mut recorder = start_recorder(config, record, &chain)?;
+    let mut recorder = start_recorder_with(config, record, &chain, &[&table_scenario])?;
     let script = OperatorScript::default();
     let mut conditions = Vec::new();
     let mut cycle: Option<Cycle> = None;

@@ -259,6 +259,22 @@ fn robot_report(state: &RobotStateMsg) -> Option<serde_json::Value> {
     })
 }
 
+/// The clearance indicator and the closest pair (body codes as on the wire; its witness points
+/// draw the page's distance line).
+fn clearance(state: &RobotStateMsg) -> serde_json::Value {
+    const STATES: [&str; 4] = ["clear", "near", "stopped", "contact"];
+    json!({
+        "state": STATES.get(state.clearance_state as usize).copied().unwrap_or("unknown"),
+        "closest": (state.has_closest != 0).then(|| json!({
+            "pair": state.closest_pair,
+            "distance": state.closest_distance,
+            "a": state.closest_point_a,
+            "b": state.closest_point_b,
+        })),
+        "status_pair": (state.status_pair[0] != u32::MAX).then_some(state.status_pair),
+    })
+}
+
 /// The `state` message of a cycle: robot state, the newest feedback, and for the controlling page
 /// `ack` — its newest input the state reflects (for the round-trip measurement).
 pub fn state_message(
@@ -301,6 +317,7 @@ pub fn state_message(
         })),
         "sigma_min": state.sigma_min,
         "collision": state.collision != 0,
+        "clearance": clearance(state),
         "overruns": state.overruns,
         "posture": state.flags & RobotStateMsg::POSTURE_ACTIVE != 0,
         "robot": robot_report(state),

@@ -234,6 +234,20 @@ fn random_token() -> std::io::Result<String> {
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
+/// An obstacle for the page: shape, sizes (m), position (m) and orientation `[x, y, z, w]`.
+pub(crate) fn obstacle_json(o: &crate::core::config::ObstacleConfig) -> serde_json::Value {
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&o.pose().rotation);
+    json!({
+        "name": o.name,
+        "shape": o.shape.as_str(),
+        "size": o.size,
+        "radius": o.radius,
+        "length": o.length,
+        "position": o.position,
+        "orientation": [q.i, q.j, q.k, q.w],
+    })
+}
+
 fn welcome_info(config: &ServerConfig, chain: &Chain) -> serde_json::Value {
     let scenario = if config.robot.urdf.is_none() {
         let s = Scenario::thesis();
@@ -260,6 +274,12 @@ fn welcome_info(config: &ServerConfig, chain: &Chain) -> serde_json::Value {
             "groups": config.teleop.groups,
         },
         "scenario": scenario,
+        "obstacles": config.obstacles.iter().map(obstacle_json).collect::<Vec<_>>(),
+        "clearance": {
+            "slow_distance": config.teleop.clearance.slow_distance,
+            "stop_distance": config.teleop.clearance.stop_distance,
+            "floor": config.teleop.clearance.floor.then_some(config.teleop.clearance.floor_height),
+        },
         "period": config.period(),
         "max_frame_bytes": MAX_MESSAGE_BYTES,
         "statuses": StatusCode::ALL

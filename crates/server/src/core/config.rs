@@ -322,7 +322,7 @@ impl Default for ClearanceConfig {
 }
 
 /// The shape of an obstacle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum ObstacleShape {
@@ -358,7 +358,7 @@ impl ObstacleShape {
 /// ).unwrap();
 /// assert!(table.validate().is_ok());
 /// ```
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleConfig {
     /// A name for the statuses, the console and the recording.

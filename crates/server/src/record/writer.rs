@@ -506,8 +506,13 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "robot_safety",
         "robot_drives_active",
         "has_redundancy",
+        "clearance_state",
+        "has_closest",
     ] {
         state_props.push((k, integer.clone()));
+    }
+    for k in ["status_pair", "closest_pair"] {
+        state_props.push((k, integers.clone()));
     }
     for k in [
         "t",
@@ -519,6 +524,7 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "compute_time",
         "robot_tracking",
         "robot_redundancy",
+        "closest_distance",
     ] {
         state_props.push((k, number.clone()));
     }
@@ -532,6 +538,8 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         "target_orientation",
         "torque",
         "external_torque",
+        "closest_point_a",
+        "closest_point_b",
     ] {
         state_props.push((k, numbers.clone()));
     }
@@ -543,12 +551,14 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         ("normalized", numbers.clone()),
         ("joint_state", integers.clone()),
         ("color", integers.clone()),
-        ("hints", integers),
+        ("hints", integers.clone()),
         ("singular", integer.clone()),
         ("haptic_hand", integer.clone()),
         ("haptic_amplitude", number.clone()),
         ("haptic_duration", number.clone()),
         ("group_residuals", numbers),
+        ("clearance_state", integer.clone()),
+        ("clearance_color", integer.clone()),
     ]);
     let time = object(vec![("sec", integer.clone()), ("nsec", integer)]);
     let vec3 = object(vec![
