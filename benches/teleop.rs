@@ -3,13 +3,17 @@
 //! `cargo bench -p selfmotion-server --bench teleop`; figures go to `benches/README.md`. The
 //! baselines in the same run are the bare kinematics update the step contains, and the same
 //! steps with command shaping switched off (the cost of shaping); the end-effector step with
-//! shaping is the baseline of the automatic posture task.
+//! shaping is the baseline of the automatic posture task. Group `clearance`: the distance check of
+//! one cycle (8 links, the floor, 3 obstacles, the self pairs) alone and inside the step, against
+//! the same step without it (no floor, no self pairs, no obstacles: no pair to check).
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
-use selfmotion_kinematics::{Chain, JointGroups, KinematicsState};
+use selfmotion_kinematics::{Chain, JointGroups, KinematicsState, LinkFrames};
+use selfmotion_server::core::clearance::Clearance;
+use selfmotion_server::core::config::{ClearanceConfig, ObstacleConfig, ObstacleShape};
 use selfmotion_server::{Hand, MeasuredState, OperatorInput, Teleop, TeleopConfig};
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
@@ -83,5 +87,91 @@ fn step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step);
+/// A table under the flange's reach, a shelf beside the elbow and a lamp above: the first two
+/// inside the slow distance of the bench pose's links, so their exact distances are computed.
+fn scene() -> Vec<ObstacleConfig> {
+    let o = |name: &str, shape, size, radius, length, position| ObstacleConfig {
+        name: String::from(name),
+        shape,
+        size,
+        radius,
+        length,
+        position,
+        rpy_deg: [0.0; 3],
+    };
+    vec![
+        o(
+            "table",
+            ObstacleShape::Box,
+            [0.8, 0.8, 0.04],
+            0.0,
+            0.0,
+            [0.7, 0.0, 0.38],
+        ),
+        o(
+            "shelf",
+            ObstacleShape::Box,
+            [0.3, 0.05, 0.5],
+            0.0,
+            0.0,
+            [0.3, 0.12, 0.6],
+        ),
+        o(
+            "lamp",
+            ObstacleShape::Capsule,
+            [0.0; 3],
+            0.03,
+            0.3,
+            [0.5, -0.4, 1.0],
+        ),
+    ]
+}
+
+fn clearance(c: &mut Criterion) {
+    let chain = Chain::iiwa7();
+    let obstacles = scene();
+    let mut g = c.benchmark_group("clearance");
+    let mut model = Clearance::new(&chain, &ClearanceConfig::default(), &obstacles).unwrap();
+    let mut frames = LinkFrames::new(&chain);
+    chain.link_frames(&Q0, &mut frames).unwrap();
+    g.bench_function("update_8_links_floor_3_obstacles_self", |b| {
+        b.iter(|| model.update(&chain, black_box(&frames)))
+    });
+    let level = [0.0, 0.0, 0.0, 1.0];
+    for (name, on) in [
+        ("baseline_step_without_clearance", false),
+        ("step_with_clearance", true),
+    ] {
+        let mut config = TeleopConfig::default();
+        config.clearance.floor = on;
+        config.clearance.self_collision = on;
+        let scene = if on { obstacles.clone() } else { Vec::new() };
+        let mut teleop = Teleop::with_obstacles(Chain::iiwa7(), config, &scene).unwrap();
+        let mut measured = MeasuredState::at_rest(&Q0);
+        let mut seq = 0u64;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                seq += 1;
+                if seq % 2000 == 0 {
+                    teleop.reset();
+                    measured = MeasuredState::at_rest(&Q0);
+                }
+                let s = (seq % 2000) as f64 * 1e-4;
+                let input = OperatorInput {
+                    seq,
+                    timestamp: 0.0,
+                    right: Hand::at([0.3 + s, -0.1, 1.0], level, 1.0),
+                    left: Hand::ABSENT,
+                    group: None,
+                };
+                let out = teleop.step(Some(black_box(&input)), &measured, 0.001);
+                measured.q = out.q_cmd;
+                out
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, step, clearance);
 criterion_main!(benches);

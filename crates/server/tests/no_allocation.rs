@@ -98,3 +98,77 @@ fn a_cycle_with_two_clients_a_stall_and_the_posture_task_does_not_allocate() {
     let after = allocations();
     assert_eq!(after - before, 0, "{} allocations", after - before);
 }
+
+#[test]
+fn a_cycle_near_obstacles_through_a_contact_and_the_escape_does_not_allocate() {
+    use selfmotion_server::core::config::{ObstacleConfig, ObstacleShape};
+    let chain = Chain::iiwa7();
+    let flange = chain.flange_pose(&Q0).unwrap().translation.vector;
+    let o = |name: &str, shape, size, radius, length, position| ObstacleConfig {
+        name: name.into(),
+        shape,
+        size,
+        radius,
+        length,
+        position,
+        rpy_deg: [0.0; 3],
+    };
+    // A box ahead of the flange, a ball and a capsule near the arm, and (through the start pose)
+    // the wrist inside a cylinder: every query kind, EPA included.
+    let obstacles = [
+        o(
+            "box",
+            ObstacleShape::Box,
+            [0.1, 0.4, 0.4],
+            0.0,
+            0.0,
+            [flange.x + 0.08, flange.y, flange.z],
+        ),
+        o(
+            "ball",
+            ObstacleShape::Sphere,
+            [0.0; 3],
+            0.05,
+            0.0,
+            [flange.x - 0.1, flange.y + 0.12, flange.z],
+        ),
+        o(
+            "pole",
+            ObstacleShape::Capsule,
+            [0.0; 3],
+            0.03,
+            0.5,
+            [0.3, -0.15, 0.6],
+        ),
+        o(
+            "post",
+            ObstacleShape::Cylinder,
+            [0.0; 3],
+            0.04,
+            0.3,
+            [flange.x, flange.y, flange.z],
+        ),
+    ];
+    let mut config = TeleopConfig::default();
+    config.clearance.avoidance = true;
+    let mut teleop = Teleop::with_obstacles(chain, config, &obstacles).unwrap();
+    let mut m = MeasuredState::at_rest(&Q0);
+    let before = allocations();
+    let mut contact = false;
+    for seq in 1..3000u64 {
+        let s = seq as f64 * 1e-3;
+        // Clutched from the start (held: contact), released, clutched again, backing away.
+        let trigger = if (1000..1010).contains(&seq) {
+            0.0
+        } else {
+            1.0
+        };
+        let right = right_hand([0.3 - 0.05 * s, -0.2, 1.0 + 0.05 * s], trigger);
+        let out = teleop.step(Some(&input(seq, right, Hand::ABSENT, None)), &m, DT);
+        contact |= out.status.code == selfmotion_server::StatusCode::Collision;
+        m = follow(&out);
+    }
+    let after = allocations();
+    assert!(contact, "the start pose is in contact");
+    assert_eq!(after - before, 0, "{} allocations", after - before);
+}
