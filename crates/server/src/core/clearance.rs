@@ -243,9 +243,93 @@ struct LinkShape {
     origin: IsometryMatrix3<f64>,
     shape: Primitive,
     radius: f64,
+    /// A capsule holding the shape, for the lower bounds: its core segment in the shape frame.
+    core: Core,
     /// Pose at the last update.
     pose: Pose,
     center: Vector3<f64>,
+    /// The core segment's ends at the last update.
+    ends: (Vector3<f64>, Vector3<f64>),
+}
+
+/// A capsule (a segment swept by a ball) that holds a primitive: half-length along an axis of the
+/// shape frame, and radius.
+#[derive(Debug, Clone, Copy)]
+struct Core {
+    axis: Vector3<f64>,
+    half: f64,
+    radius: f64,
+}
+
+impl Core {
+    fn of(shape: &Primitive, bounding: f64) -> Core {
+        match shape {
+            // parry's cylinders run along y.
+            Primitive::Cylinder(c) => Core {
+                axis: Vector3::y(),
+                half: c.half_height,
+                radius: c.radius,
+            },
+            Primitive::Capsule(c) => Core {
+                axis: to_na(c.segment.b - c.segment.a).normalize(),
+                half: (c.segment.b - c.segment.a).length() / 2.0,
+                radius: c.radius,
+            },
+            _ => Core {
+                axis: Vector3::z(),
+                half: 0.0,
+                radius: bounding,
+            },
+        }
+    }
+
+    fn ends(&self, iso: &IsometryMatrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let c = iso.translation.vector;
+        let d = iso.rotation * self.axis * self.half;
+        (c - d, c + d)
+    }
+}
+
+/// The distance between segments `[p1, q1]` and `[p2, q2]` (closest points, clamped).
+fn segment_distance(
+    (p1, q1): (Vector3<f64>, Vector3<f64>),
+    (p2, q2): (Vector3<f64>, Vector3<f64>),
+) -> f64 {
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = d1.norm_squared();
+    let e = d2.norm_squared();
+    let f = d2.dot(&r);
+    let eps = 1e-18;
+    let (s, t) = if a <= eps && e <= eps {
+        (0.0, 0.0)
+    } else if a <= eps {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(&r);
+        if e <= eps {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let mut s = if denom > eps {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    ((p1 + d1 * s) - (p2 + d2 * t)).norm()
 }
 
 /// One obstacle.
@@ -253,8 +337,11 @@ struct LinkShape {
 struct Fixed {
     shape: Primitive,
     pose: Pose,
-    center: Vector3<f64>,
-    radius: f64,
+    /// Its core segment (world) and radius, for the lower bounds.
+    ends: (Vector3<f64>, Vector3<f64>),
+    core_radius: f64,
+    /// A box: the world-to-box transform and the half extents (point-box lower bound).
+    cuboid: Option<(IsometryMatrix3<f64>, Vector3<f64>)>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -402,6 +489,7 @@ impl Clearance {
                     filename,
                 });
             };
+            let radius = s.geometry.bounding_radius().unwrap_or(0.0);
             shapes.push(LinkShape {
                 link: s.link,
                 origin: if rotate {
@@ -410,9 +498,11 @@ impl Clearance {
                     s.origin
                 },
                 shape,
-                radius: s.geometry.bounding_radius().unwrap_or(0.0),
+                radius,
+                core: Core::of(&shape, radius),
                 pose: Pose::IDENTITY,
                 center: Vector3::zeros(),
+                ends: (Vector3::zeros(), Vector3::zeros()),
             });
         }
         if obstacles.len() > MAX_OBSTACLES {
@@ -425,11 +515,17 @@ impl Clearance {
                 let (shape, rotate) = Primitive::of(&geometry).expect("obstacles are primitives");
                 let iso = o.pose();
                 let iso = if rotate { iso * y_to_z() } else { iso };
+                let radius = geometry.bounding_radius().unwrap_or(0.0);
+                let core = Core::of(&shape, radius);
                 Fixed {
                     shape,
                     pose: pose_of(&iso),
-                    center: iso.translation.vector,
-                    radius: geometry.bounding_radius().unwrap_or(0.0),
+                    ends: core.ends(&iso),
+                    core_radius: core.radius,
+                    cuboid: match shape {
+                        Primitive::Cuboid(c) => Some((iso.inverse(), to_na(c.half_extents))),
+                        _ => None,
+                    },
                 }
             })
             .collect();
@@ -532,19 +628,31 @@ impl Clearance {
             let iso = link * s.origin;
             s.pose = pose_of(&iso);
             s.center = iso.translation.vector;
+            s.ends = s.core.ends(&iso);
         }
         for p in &mut self.pairs {
             let s = &self.shapes[p.shape];
+            // Lower bounds from the capsules holding the shapes (a box obstacle: the distance
+            // of the shape's bounding sphere to the box).
             p.bound = match p.other {
                 Other::Shape(j) => {
                     let t = &self.shapes[j];
-                    (s.center - t.center).norm() - s.radius - t.radius
+                    segment_distance(s.ends, t.ends) - s.core.radius - t.core.radius
                 }
                 Other::Obstacle(k) => {
                     let o = &self.obstacles[k];
-                    (s.center - o.center).norm() - s.radius - o.radius
+                    match &o.cuboid {
+                        Some((inverse, half)) => {
+                            let local = inverse * nalgebra::Point3::from(s.center);
+                            let outside = local.coords.abs() - half;
+                            outside.sup(&Vector3::zeros()).norm() - s.radius
+                        }
+                        None => segment_distance(s.ends, o.ends) - s.core.radius - o.core_radius,
+                    }
                 }
-                Other::Floor => s.center.z - s.radius - self.floor.unwrap_or(0.0),
+                Other::Floor => {
+                    s.ends.0.z.min(s.ends.1.z) - s.core.radius - self.floor.unwrap_or(0.0)
+                }
             };
             p.done = false;
         }
@@ -556,14 +664,16 @@ impl Clearance {
                 _ => self.slow.0,
             };
             if self.pairs[i].bound < slow {
-                let p = self.exact(chain, frames, i);
-                self.pairs[i].done = true;
-                if p.distance < slow {
-                    report.push_near(p);
-                }
-                if p.distance < best {
-                    best = p.distance;
-                    report.closest = Some(p);
+                // GJK gives up early on a pair farther than the slow distance.
+                if let Some(p) = self.exact(chain, frames, i, slow) {
+                    self.pairs[i].done = true;
+                    if p.distance < slow {
+                        report.push_near(p);
+                    }
+                    if p.distance < best {
+                        best = p.distance;
+                        report.closest = Some(p);
+                    }
                 }
             }
         }
@@ -577,9 +687,10 @@ impl Clearance {
                 .min_by(|x, y| x.1.bound.total_cmp(&y.1.bound))
                 .map(|(i, _)| i);
             let Some(i) = next else { break };
-            let p = self.exact(chain, frames, i);
             self.pairs[i].done = true;
-            if p.distance < best {
+            if let Some(p) = self.exact(chain, frames, i, best)
+                && p.distance < best
+            {
                 best = p.distance;
                 report.closest = Some(p);
             }
@@ -587,8 +698,14 @@ impl Clearance {
         report
     }
 
-    /// The exact distance of pair `i`.
-    fn exact(&mut self, chain: &Chain, frames: &LinkFrames, i: usize) -> Proximity {
+    /// The exact distance of pair `i`, `None` when it is farther than `limit` (m).
+    fn exact(
+        &mut self,
+        chain: &Chain,
+        frames: &LinkFrames,
+        i: usize,
+        limit: f64,
+    ) -> Option<Proximity> {
         let pair = self.pairs[i];
         let s = self.shapes[pair.shape];
         let a = Body::Link(s.link as u8);
@@ -601,12 +718,12 @@ impl Clearance {
             }
             Other::Shape(j) => {
                 let t = self.shapes[j];
-                let (pa, pb, n) = self.convex(&s.pose, &s.shape, &t.pose, &t.shape);
+                let (pa, pb, n) = self.convex(&s.pose, &s.shape, &t.pose, &t.shape, limit)?;
                 (Body::Link(t.link as u8), pa, pb, n)
             }
             Other::Obstacle(k) => {
                 let o = self.obstacles[k];
-                let (pa, pb, n) = self.convex(&s.pose, &s.shape, &o.pose, &o.shape);
+                let (pa, pb, n) = self.convex(&s.pose, &s.shape, &o.pose, &o.shape, limit)?;
                 (Body::Obstacle(k as u8), pa, pb, n)
             }
         };
@@ -618,7 +735,7 @@ impl Clearance {
         if let Other::Shape(j) = pair.other {
             gradient -= point_gradient(chain, frames, self.shapes[j].link, &point_b, &normal);
         }
-        Proximity {
+        Some(Proximity {
             a,
             b,
             distance,
@@ -626,22 +743,30 @@ impl Clearance {
             point_b,
             normal,
             gradient,
-        }
+        })
     }
 
-    /// Witness points (base frame) and the unit direction from `b` towards `a`.
+    /// Witness points (base frame) and the unit direction from `b` towards `a`; `None` when the
+    /// shapes are farther apart than `limit`.
     fn convex(
         &mut self,
         pose_a: &Pose,
         a: &Primitive,
         pose_b: &Pose,
         b: &Primitive,
-    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        limit: f64,
+    ) -> Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>)> {
         let pos12 = pose_a.inverse() * *pose_b;
         let dir = pos12.translation.try_normalize().unwrap_or(Vector::X);
         let mut simplex = VoronoiSimplex::new();
         simplex.reset(CsoPoint::from_shapes(&pos12, a.support(), b.support(), dir));
-        let result = gjk::closest_points(&pos12, a.support(), b.support(), 1e3, true, &mut simplex);
+        let limit = if limit.is_finite() {
+            limit.max(0.0)
+        } else {
+            1e3
+        };
+        let result =
+            gjk::closest_points(&pos12, a.support(), b.support(), limit, true, &mut simplex);
         let local = match result {
             GJKResult::ClosestPoints(p1, p2, n) => Some((p1, p2, n)),
             GJKResult::Intersection => {
@@ -649,9 +774,10 @@ impl Clearance {
                     .0
                     .closest_points(&pos12, a.support(), b.support(), &simplex)
             }
-            _ => None,
+            GJKResult::NoIntersection(_) => return None,
+            GJKResult::Proximity(_) => None,
         };
-        match local {
+        Some(match local {
             Some((p1, p2, n1)) => (
                 to_na(*pose_a * p1),
                 to_na(*pose_a * p2),
@@ -665,7 +791,7 @@ impl Clearance {
                 let n = (ca - cb).try_normalize(1e-12).unwrap_or_else(Vector3::z);
                 (ca, ca, n)
             }
-        }
+        })
     }
 }
 
