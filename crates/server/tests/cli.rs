@@ -77,6 +77,26 @@ fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
         .filter(|m| m.as_ref().unwrap().channel.topic == "/state")
         .count();
     assert_eq!(states as u64, cycles);
+    // The recording holds the table scenario's obstacles and every state's clearance.
+    let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+    let session = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "selfmotion.session")
+        .expect("session metadata");
+    let meta = mcap::read::metadata(&bytes, session).unwrap();
+    let obstacles: serde_json::Value =
+        serde_json::from_str(&meta.metadata["obstacles.thesis_with_table"]).unwrap();
+    assert_eq!(obstacles[1]["name"], "shelf");
+    let last = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/state")
+        .last()
+        .unwrap();
+    let state: serde_json::Value = serde_json::from_slice(&last.data).unwrap();
+    assert!(state["closest_distance"].as_f64().unwrap() > 0.0);
+    assert_eq!(state["has_closest"], 1);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -147,8 +147,15 @@ fn gateway_serves_the_page_and_refuses_traversal() {
 
 #[test]
 fn gateway_off_localhost_requires_the_token_and_reports_no_server() {
+    // With an obstacle in the configuration: the page gets it to draw.
+    let mut config = isolated_config("token");
+    config.obstacles = ServerConfig::from_toml(
+        "[[obstacles]]\nname = \"pole\"\nshape = \"cylinder\"\nradius = 0.05\nlength = 1.0\nposition = [0.6, 0.3, 0.5]",
+    )
+    .unwrap()
+    .obstacles;
     let console = Console::spawn(
-        &isolated_config("token"),
+        &config,
         &ConsoleOptions {
             bind: "0.0.0.0:0".parse().unwrap(),
             web: Some(web_dir()),
@@ -172,6 +179,12 @@ fn gateway_off_localhost_requires_the_token_and_reports_no_server() {
         serde_json::from_str(ws.read().unwrap().to_text().unwrap()).unwrap();
     assert_eq!(welcome["type"], "welcome");
     assert_eq!(welcome["robot"]["joints"].as_array().unwrap().len(), 7);
+    let pole = &welcome["obstacles"][0];
+    assert_eq!(pole["name"], "pole");
+    assert_eq!(pole["shape"], "cylinder");
+    assert_eq!(pole["position"][1].as_f64(), Some(0.3));
+    assert_eq!(pole["orientation"][3].as_f64(), Some(1.0));
+    assert_eq!(welcome["clearance"]["stop_distance"].as_f64(), Some(0.01));
     // The page's status texts come from Rust, one for every status code.
     for code in selfmotion_server::StatusCode::ALL {
         assert_eq!(welcome["statuses"][code.as_str()], code.describe());
