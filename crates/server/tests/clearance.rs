@@ -15,7 +15,7 @@ use selfmotion_server::core::clearance::{
     ApproachPolicy, Body, Clearance, Proximity, limit_approach,
 };
 use selfmotion_server::core::config::{ClearanceConfig, ObstacleConfig, ObstacleShape};
-use selfmotion_server::core::monitor::ClearanceState;
+use selfmotion_server::core::monitor::{BarColor, ClearanceState};
 use selfmotion_server::robot::{Backend, KinematicBackend, RapierBackend};
 use selfmotion_server::study::scenario::Scenario;
 use selfmotion_server::study::scripted::{OperatorScript, Strategy, run_trial};
@@ -389,14 +389,23 @@ fn driving_into_the_floor_stops_before_it_and_backing_out_is_not_slowed() {
     let mut min = f64::INFINITY;
     let mut referee = Referee::new(&[]);
     // The flange starts 0.47 m up; the wrist reaches the stop distance after about 4.6 s.
+    let mut pulses = 0;
+    let mut amber = false;
     for _ in 0..5_500 {
         hand.z -= 0.1 * DT;
         let out = run.step(right_hand(hand.into(), 1.0), Hand::ABSENT, None);
         statuses.push(out.status.code);
+        let c = out.feedback.clearance;
+        amber |= c.state == ClearanceState::Near && c.state.color() == BarColor::Amber;
+        if c.state == ClearanceState::Stopped && out.feedback.haptic.is_some() {
+            pulses += 1;
+        }
         min = min.min(referee.distance(&run.q()));
     }
     assert!(min >= 0.009, "came to {min} m of the floor");
     assert!(statuses.contains(&StatusCode::ClearanceNear));
+    assert!(amber, "the indicator turns amber when near");
+    assert!(pulses >= 1, "a pulse at the stop edge");
     let last = run.step(right_hand(hand.into(), 1.0), Hand::ABSENT, None);
     assert_eq!(
         last.status.code,

@@ -69,6 +69,23 @@ pub fn start_recorder(
     start_recorder_with(config, path, chain, &[])
 }
 
+/// The session metadata a recording starts with: `recording.metadata`, the configuration's
+/// obstacles as JSON under `obstacles`, and each scenario's under `obstacles.<scenario>`.
+pub fn recording_metadata(
+    config: &ServerConfig,
+    scenarios: &[&crate::study::scenario::Scenario],
+) -> std::collections::BTreeMap<String, String> {
+    let mut metadata = config.recording.metadata.clone();
+    let json = |o| serde_json::to_string(o).unwrap_or_default();
+    if !config.obstacles.is_empty() {
+        metadata.insert("obstacles".into(), json(&config.obstacles));
+    }
+    for s in scenarios.iter().filter(|s| !s.obstacles.is_empty()) {
+        metadata.insert(format!("obstacles.{}", s.name), json(&s.obstacles));
+    }
+    metadata
+}
+
 /// As [`start_recorder`], with more obstacles recorded (a scenario's, under
 /// `obstacles.<scenario>`): the session metadata holds the configuration's obstacles as JSON
 /// under `obstacles`.
@@ -78,14 +95,7 @@ pub fn start_recorder_with(
     chain: &Chain,
     scenarios: &[&crate::study::scenario::Scenario],
 ) -> Result<Option<Recorder>, RecorderError> {
-    let mut metadata = config.recording.metadata.clone();
-    let json = |o| serde_json::to_string(o).unwrap_or_default();
-    if !config.obstacles.is_empty() {
-        metadata.insert("obstacles".into(), json(&config.obstacles));
-    }
-    for s in scenarios.iter().filter(|s| !s.obstacles.is_empty()) {
-        metadata.insert(format!("obstacles.{}", s.name), json(&s.obstacles));
-    }
+    let metadata = recording_metadata(config, scenarios);
     path.map(|p| {
         Recorder::start_with_metadata(
             p,
