@@ -87,6 +87,13 @@ def test_short_simulated_study_writes_every_table_and_figure(tmp_path: Path) -> 
     assert np.all(trials.trajectory_accuracy >= 0)
     table2 = pd.read_csv(out / "table2.csv")
     assert set(table2.group) == {"EE", "NV"} and len(table2) == 10
+    assert "excluded_trials" in table2
+    table3 = pd.read_csv(out / "table3.csv")
+    assert set(table3.analysis) <= {"primary", "worst-case sensitivity"}
+    assert "r_ci" in table3 and "wilcoxon_method" in table3
+    for extra in ("table5_order.md", "table6_reliability.md"):
+        assert extra in names
+    assert set(result.reliability.scale) == {"usefulness", "satisfaction"}
     assert "Table III" in (out / "table3.md").read_text()
     prefs = read_preferences(out / "preference.csv")
     assert set(prefs) == {1, 2}

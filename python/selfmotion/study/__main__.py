@@ -29,7 +29,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--participants", type=int, default=26, help="number of participants (default 26)")
     p.add_argument("--training", type=int, default=4, help="training trials per condition (default 4)")
     p.add_argument("--experimental", type=int, default=3, help="experimental trials per condition (default 3)")
-    p.add_argument("--trial-time", type=float, default=60.0, help="longest trial, s (default 60)")
+    p.add_argument("--trial-time", type=float, default=120.0, help="longest trial, s (default 120, the thesis' two minutes)")
     p.add_argument("--backend", choices=["rapier", "kinematic"], default="rapier")
     p.add_argument("--name", default="selfmotion-study", help="study name in the recordings' metadata")
     p.add_argument("--out", required=True, help="study directory")
@@ -48,6 +48,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     ana = sub.add_parser("analyze", help="write the tables and figures of a study directory")
     ana.add_argument("study_dir")
     ana.add_argument("--out", default=None, help="where to write (default: the study directory)")
+    ana.add_argument(
+        "--unfinished",
+        choices=["exclude", "worst_case", "include"],
+        default="exclude",
+        help="rule for trials that never reached the red sphere (default: exclude and count them; "
+        "a worst-case sensitivity row is added either way)",
+    )
+    ana.add_argument("--convention", choices=["matlab", "scipy"], default="matlab", help="statistics as MATLAB (the thesis) or scipy")
+
+    pw = sub.add_parser("power", help="Monte Carlo power of the Wilcoxon signed-rank test")
+    pw.add_argument("--effect", type=float, required=True, help="standardised mean difference d_z")
+    pw.add_argument("--n", type=int, default=26, help="pairs (default 26)")
+    pw.add_argument("--alpha", type=float, default=0.05)
+    pw.add_argument("--alternative", choices=["greater", "less", "two-sided"], default="greater")
+    pw.add_argument("--simulations", type=int, default=2000)
+    pw.add_argument("--seed", type=int, default=0)
 
     run = sub.add_parser("run", help="run one participant with a live server (`selfmotion serve` per trial)")
     _common(run)
@@ -69,7 +85,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.no_analysis:
                 _report(analyze(out).files, out)
         elif args.command == "analyze":
-            _report(analyze(args.study_dir, args.out).files, args.out or args.study_dir)
+            result = analyze(args.study_dir, args.out, unfinished=args.unfinished, convention=args.convention)
+            _report(result.files, args.out or args.study_dir)
+        elif args.command == "power":
+            from ..stats import power
+
+            value, se = power(
+                args.effect, args.n, args.alpha, args.alternative, args.simulations, args.seed
+            )
+            print(
+                f"power of the Wilcoxon signed-rank test ({args.alternative}, α = {args.alpha}) "
+                f"for d_z = {args.effect} with {args.n} pairs: {value:.3f} ± {se:.3f} "
+                f"({args.simulations} simulations)"
+            )
         else:
             base = open(args.config).read() if args.config else ""
             run_participant(

@@ -22,11 +22,21 @@ from ..metrics import (
     trajectory_accuracy,
     van_der_laan,
 )
-from ..stats import compare
+from ..stats import bootstrap_ci, compare, cronbach_alpha, tost
 from .design import CONDITIONS, Design, condition_order
 from .questionnaire import read_answers, read_preferences, study_paths
 
-__all__ = ["METRICS", "Analysis", "TrialMetrics", "analyze", "trial_metrics"]
+__all__ = ["METRICS", "UNFINISHED_RULES", "Analysis", "TrialMetrics", "analyze", "trial_metrics"]
+
+#: How trials that never reached the red sphere enter the per-participant values:
+#: ``"exclude"`` (default) leaves them out and counts them; ``"worst_case"`` scores them with the
+#: worst value any finished experimental trial of the study reached (TA, effort) and the time
+#: limit (completion time); ``"include"`` averages them as they are (biased: an unfinished path
+#: never reaches the planes after the stall, so its TA looks good).
+UNFINISHED_RULES = ("exclude", "worst_case", "include")
+
+#: Van der Laan items whose positive word is on the left (scored mirrored).
+VAN_DER_LAAN_MIRRORED = (3, 6, 8)
 
 #: (column, label, unit, alternative for EE vs NV) — the thesis' hypotheses: TA and effort
 #: lower with NV (one-tailed), completion time equal (two-tailed), acceptance higher with NV.
@@ -93,12 +103,28 @@ class TrialMetrics:
 
 
 def _resample(t: npt.NDArray[np.float64], rate: float) -> npt.NDArray[np.int64]:
-    """Indices of the samples closest to a ``rate`` Hz grid."""
+    """Indices of the samples closest to a ``rate`` Hz grid (each grid point takes the nearer of
+    its two neighbouring samples; a sample nearest to two grid points is kept once)."""
     if t.size == 0:
         return np.zeros(0, dtype=np.int64)
     grid = np.arange(t[0], t[-1] + 0.5 / rate, 1.0 / rate)
-    idx = np.unique(np.clip(np.searchsorted(t, grid), 0, t.size - 1))
-    return idx.astype(np.int64)
+    after = np.clip(np.searchsorted(t, grid), 0, t.size - 1)
+    before = np.clip(after - 1, 0, t.size - 1)
+    nearer = np.where(np.abs(t[before] - grid) <= np.abs(t[after] - grid), before, after)
+    return np.unique(nearer).astype(np.int64)
+
+
+def _tracked_hand(
+    inputs: pd.DataFrame, rate: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The right controller's times and positions, resampled at ``rate`` Hz, without the
+    untracked samples (a controller out of view, the zeros before its first pose): they are no
+    hand motion and would add a jump to the effort."""
+    if "right.tracked" in inputs:
+        inputs = inputs[inputs["right.tracked"].to_numpy() != 0]
+    t = inputs["t"].to_numpy(dtype=np.float64)
+    keep = _resample(t, rate)
+    return t[keep], vector_column(inputs, "right.position", 3)[keep]
 
 
 def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
@@ -132,10 +158,9 @@ def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
     sc = design.scenario
     ta = trajectory_accuracy(flange, sc.start, sc.end, planes=30, tolerance=0.005)
     ct = completion_time(flange, times, sc.start, sc.end, sc.sphere_radius)
-    ti = inputs["t"].to_numpy()
-    ik = _resample(ti, design.sample_rate)
-    hand = vector_column(inputs, "right.position", 3)[ik]
-    work = effort_samples(hand, ti[ik], design.controller_mass)
+    ti, hand = _tracked_hand(inputs, design.sample_rate)
+    work = effort_samples(hand, ti, design.controller_mass)
+    ik = np.arange(ti.size)
     return TrialMetrics(
         participant=participant,
         condition=condition,
@@ -150,14 +175,16 @@ def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
         effort_total=float(np.sum(work)),
         duration=float(times[-1] - times[0]) if times.size else 0.0,
         barycentres=ta.barycentres,
-        work_t=ti[ik][2:] - ti[ik][0] if ik.size > 2 else np.zeros(0),
+        work_t=ti[2:] - ti[0] if ik.size > 2 else np.zeros(0),
         work=work,
     )
 
 
 @dataclass
 class Analysis:
-    """What :func:`analyze` produced."""
+    """What :func:`analyze` produced: the trials, the per-participant values under the chosen
+    rule, Tables II–IV, the order (carry-over) check, the questionnaire's reliability, and the
+    files written."""
 
     trials: pd.DataFrame
     participants: pd.DataFrame
@@ -165,6 +192,8 @@ class Analysis:
     table3: pd.DataFrame
     table4: pd.DataFrame
     files: list[Path]
+    order: pd.DataFrame = field(default_factory=pd.DataFrame)
+    reliability: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 def _markdown(df: pd.DataFrame, title: str) -> str:
@@ -181,16 +210,60 @@ def _markdown(df: pd.DataFrame, title: str) -> str:
     return f"## {title}\n\n" + "\n".join([head, rule, *rows]) + "\n"
 
 
-def _tables(participants: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+def _per_participant(exp: pd.DataFrame, rule: str, time_limit: float) -> pd.DataFrame:
+    """Per participant and condition: TA, completion time and effort under ``rule`` (see
+    :data:`UNFINISHED_RULES`), with the counts of trials and of unfinished ones."""
+    frame = exp.copy()
+    done = frame.completed.astype(bool)
+    if rule == "exclude":
+        for col in ("trajectory_accuracy", "effort", "completion_time"):
+            frame.loc[~done, col] = math.nan
+    elif rule == "worst_case":
+        finished = frame[done]
+        worst_ta = float(finished.trajectory_accuracy.max()) if len(finished) else math.nan
+        worst_effort = float(finished.effort.max()) if len(finished) else math.nan
+        frame.loc[~done, "trajectory_accuracy"] = worst_ta
+        frame.loc[~done, "effort"] = np.maximum(frame.loc[~done, "effort"], worst_effort)
+        frame.loc[~done, "completion_time"] = time_limit
+    out = (
+        frame.groupby(["participant", "condition"])
+        .agg(
+            trajectory_accuracy=("trajectory_accuracy", "mean"),
+            completion_time=("completion_time", "mean"),
+            effort=("effort", "mean"),
+            completed=("completed", "mean"),
+            trials=("trial", "count"),
+        )
+        .reset_index()
+    )
+    unfinished = exp.assign(u=~exp.completed.astype(bool)).groupby(["participant", "condition"]).u.sum()
+    out["unfinished"] = [int(unfinished.get((p, c), 0)) for p, c in zip(out.participant, out.condition)]
+    return out
+
+
+def _pairs(participants: pd.DataFrame, col: str) -> pd.DataFrame:
+    wide = participants.pivot(index="participant", columns="condition")[col]
+    ee = wide[1] if 1 in wide else pd.Series(dtype=float)
+    nv = wide[2] if 2 in wide else pd.Series(dtype=float)
+    return pd.concat([ee.rename("ee"), nv.rename("nv")], axis=1)
+
+
+def _tables(
+    participants: pd.DataFrame,
+    convention: str,
+    margin: float,
+    sensitivity: pd.DataFrame | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     t2, t3 = [], []
-    wide = participants.pivot(index="participant", columns="condition")
     for col, label, unit, alternative in METRICS:
         if col not in participants:
             continue
-        ee = wide[col][1] if 1 in wide[col] else pd.Series(dtype=float)
-        nv = wide[col][2] if 2 in wide[col] else pd.Series(dtype=float)
-        for c, series in ((1, ee), (2, nv)):
-            x = series.dropna().to_numpy(dtype=float)
+        pairs = _pairs(participants, col)
+        for c, key in ((1, "ee"), (2, "nv")):
+            x = pairs[key].dropna().to_numpy(dtype=float)
+            sub = participants[participants.condition == c]
+            excluded = int(sub.unfinished.sum()) if "unfinished" in sub and col in TRIAL_METRICS else 0
+            missing = int(pairs[key].isna().sum())
             t2.append(
                 {
                     "metric": label,
@@ -200,19 +273,90 @@ def _tables(participants: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
                     "median": float(np.median(x)) if x.size else math.nan,
                     "mean": float(np.mean(x)) if x.size else math.nan,
                     "sd": float(np.std(x, ddof=1)) if x.size > 1 else math.nan,
+                    "excluded_trials": excluded,
+                    "participants_without_value": missing,
                 }
             )
-        pairs = pd.concat([ee, nv], axis=1).dropna()
-        row: dict[str, Any] = {"metric": label, "alternative": f"EE {'>' if alternative == 'greater' else '<' if alternative == 'less' else '≠'} NV"}
-        if len(pairs) >= 2:
-            r = compare(pairs.iloc[:, 0], pairs.iloc[:, 1], alternative=alternative)  # type: ignore[arg-type]
-            d = r.as_dict()
-            row["N"] = r.n_pairs
-            row.update({k: d[k] for k in TABLE3_COLUMNS})
-        else:
-            row.update(N=len(pairs))
-        t3.append(row)
+        t3.append(_test_row(pairs.dropna(), label, alternative, convention, margin if col == "completion_time" else None))
+        if sensitivity is not None and col in TRIAL_METRICS:
+            row = _test_row(_pairs(sensitivity, col).dropna(), label, alternative, convention, None)
+            row["analysis"] = "worst-case sensitivity"
+            t3.append(row)
     return pd.DataFrame(t2), pd.DataFrame(t3)
+
+
+#: The metrics computed per trial (and so subject to the unfinished-trial rule).
+TRIAL_METRICS = ("trajectory_accuracy", "completion_time", "effort")
+
+
+def _test_row(
+    pairs: pd.DataFrame, label: str, alternative: str, convention: str, margin: float | None
+) -> dict[str, Any]:
+    sign = ">" if alternative == "greater" else "<" if alternative == "less" else "≠"
+    row: dict[str, Any] = {"metric": label, "analysis": "primary", "alternative": f"EE {sign} NV"}
+    if len(pairs) >= 2:
+        a, b = pairs.ee.to_numpy(dtype=float), pairs.nv.to_numpy(dtype=float)
+        r = compare(a, b, alternative=alternative, convention=convention)  # type: ignore[arg-type]
+        d = r.as_dict()
+        row["N"] = r.n_pairs
+        row.update({k: d[k] for k in TABLE3_COLUMNS})
+        row["wilcoxon_method"] = r.method
+        ci = bootstrap_ci(a, b)
+        row["ee_median_ci"] = "[{:.4g}, {:.4g}]".format(*ci["median_a"])
+        row["nv_median_ci"] = "[{:.4g}, {:.4g}]".format(*ci["median_b"])
+        row["r_ci"] = "[{:.3f}, {:.3f}]".format(*ci["r"])
+        if margin is not None:
+            eq = tost(a, b, margin, convention=convention)  # type: ignore[arg-type]
+            row["tost_margin"] = margin
+            row["tost_p"] = eq.p
+            row["equivalent"] = eq.equivalent
+    else:
+        row.update(N=len(pairs))
+    return row
+
+
+def _order_check(participants: pd.DataFrame) -> pd.DataFrame:
+    """Carry-over: does the EE − NV difference depend on the order (EE first vs NV first)?
+    Mann–Whitney U, two-sided, per metric."""
+    from scipy import stats as st
+
+    rows = []
+    for col, label, _, _ in METRICS:
+        if col not in participants:
+            continue
+        pairs = _pairs(participants, col).dropna()
+        first = np.array([condition_order(int(p))[0] for p in pairs.index])
+        diff = (pairs.ee - pairs.nv).to_numpy(dtype=float)
+        ab, ba = diff[first == 1], diff[first == 2]
+        row: dict[str, Any] = {"metric": label, "N_ee_first": int(ab.size), "N_nv_first": int(ba.size)}
+        row["median_diff_ee_first"] = float(np.median(ab)) if ab.size else math.nan
+        row["median_diff_nv_first"] = float(np.median(ba)) if ba.size else math.nan
+        if ab.size >= 1 and ba.size >= 1 and np.ptp(np.concatenate([ab, ba])) > 0:
+            u = st.mannwhitneyu(ab, ba, alternative="two-sided")
+            row["mann_whitney_u"], row["p"] = float(u.statistic), float(u.pvalue)
+        else:
+            row["mann_whitney_u"], row["p"] = math.nan, math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _reliability(answers: list[Any]) -> pd.DataFrame:
+    """Cronbach's α of the van der Laan usefulness (items 1, 3, 5, 7, 9) and satisfaction
+    (2, 4, 6, 8) scales, per condition, on the mirrored item scores."""
+    rows = []
+    for c in (1, 2):
+        items = np.array([a.items for a in answers if a.condition == c], dtype=float).reshape(-1, 9)
+        scored = items * np.array([-1.0 if i + 1 in VAN_DER_LAAN_MIRRORED else 1.0 for i in range(9)])
+        for scale, cols in (("usefulness", [0, 2, 4, 6, 8]), ("satisfaction", [1, 3, 5, 7])):
+            rows.append(
+                {
+                    "group": CONDITIONS[c].short,
+                    "scale": scale,
+                    "N": int(scored.shape[0]),
+                    "cronbach_alpha": cronbach_alpha(scored[:, cols]) if scored.shape[0] else math.nan,
+                }
+            )
+    return pd.DataFrame(rows)
 
 
 def _figures(
@@ -290,16 +434,31 @@ def _figures(
     return files
 
 
-def analyze(study_dir: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Analysis:
+def analyze(
+    study_dir: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    unfinished: str = "exclude",
+    convention: str = "matlab",
+) -> Analysis:
     """Analyses a study directory (``study.json``, ``p*/c*_*.mcap``, ``questionnaire.csv``,
-    ``preference.csv``) and writes ``trials.csv``, ``participants.csv``, ``table2``–``table4``
-    (``.csv`` and ``.md``) and ``fig8_boxplots.png``, ``fig9_barycentres.png``,
-    ``fig10_work.png`` to ``out`` (default: the study directory).
+    ``preference.csv``) and writes ``trials.csv``, ``participants.csv``, ``table2``–``table4``,
+    ``table5_order`` and ``table6_reliability`` (``.csv`` and ``.md``) and ``fig8_boxplots.png``,
+    ``fig9_barycentres.png``, ``fig10_work.png`` to ``out`` (default: the study directory).
 
-    Per participant and condition, TA and effort are the means over the experimental trials and
-    completion time the mean over the completed ones (NaN if none completed; such participants
-    drop out of that metric's paired test, and N says so).
+    Per participant and condition, TA, completion time and effort are the means over the
+    experimental trials under the ``unfinished`` rule (:data:`UNFINISHED_RULES`; default: trials
+    that never reached the red sphere are excluded and counted in Table II). A participant
+    without a value drops out of that metric's paired test, and N says so. When a trial is
+    unfinished, Table III adds a worst-case sensitivity row for each per-trial metric. The tests
+    follow ``convention`` (``"matlab"``, as the thesis, or ``"scipy"``; see
+    :mod:`selfmotion.stats`); completion time (hypothesis 2, "no difference") is also tested for
+    equivalence within ``±design.equivalence_margin`` (TOST); medians and r get bootstrap 95 %
+    intervals.
     """
+    if unfinished not in UNFINISHED_RULES:
+        raise ValueError(f"`unfinished`: expected one of {UNFINISHED_RULES}, got {unfinished!r}")
+    if convention not in ("matlab", "scipy"):
+        raise ValueError(f"`convention`: expected 'matlab' or 'scipy', got {convention!r}")
     root = Path(study_dir)
     design = Design.load(root)
     dest = Path(out) if out is not None else root
@@ -310,16 +469,12 @@ def analyze(study_dir: str | os.PathLike[str], out: str | os.PathLike[str] | Non
     trials = [trial_metrics(p, design) for p in recordings]
     trials_df = pd.DataFrame([t.row() for t in trials]).sort_values(["participant", "condition", "kind", "trial"])
     exp = trials_df[trials_df.kind == "experimental"]
-    participants = (
-        exp.groupby(["participant", "condition"])
-        .agg(
-            trajectory_accuracy=("trajectory_accuracy", "mean"),
-            completion_time=("completion_time", "mean"),
-            effort=("effort", "mean"),
-            completed=("completed", "mean"),
-            trials=("trial", "count"),
-        )
-        .reset_index()
+    participants = _per_participant(exp, unfinished, design.trial_time)
+    any_unfinished = not bool(exp.completed.astype(bool).all())
+    sensitivity = (
+        _per_participant(exp, "worst_case", design.trial_time)
+        if any_unfinished and unfinished != "worst_case"
+        else None
     )
     q_path, p_path = study_paths(root)
     answers = read_answers(q_path) if q_path.exists() else []
@@ -334,7 +489,12 @@ def analyze(study_dir: str | os.PathLike[str], out: str | os.PathLike[str] | Non
         float(scores[(p, c)].satisfaction) if (p, c) in scores else math.nan
         for p, c in zip(participants.participant, participants.condition)
     ]
-    table2, table3 = _tables(participants)
+    if sensitivity is not None:
+        for col in ("usefulness", "satisfaction"):
+            sensitivity[col] = participants[col].to_numpy()
+    table2, table3 = _tables(participants, convention, design.equivalence_margin, sensitivity)
+    order = _order_check(participants)
+    reliability = _reliability(answers)
     prefs = read_preferences(p_path) if p_path.exists() else {}
     rows = [
         {
@@ -362,15 +522,28 @@ def analyze(study_dir: str | os.PathLike[str], out: str | os.PathLike[str] | Non
     for name, df in (("trials", trials_df), ("participants", participants)):
         files.append(dest / f"{name}.csv")
         df.to_csv(files[-1], index=False)
+    rule = {
+        "exclude": "unfinished trials excluded",
+        "worst_case": "unfinished trials at the worst case",
+        "include": "unfinished trials included as they are",
+    }[unfinished]
     titles = {
-        "table2": "Table II — group statistics (per participant: mean over experimental trials)",
-        "table3": "Table III — normality, homogeneity of variance and Wilcoxon signed-rank tests",
+        "table2": f"Table II — group statistics (per participant: mean over experimental trials; {rule})",
+        "table3": f"Table III — normality, homogeneity of variance and Wilcoxon signed-rank tests ({convention} convention)",
         "table4": "Table IV — condition order and preferred controller",
+        "table5_order": "Order check — EE − NV by condition order (Mann–Whitney U, two-sided)",
+        "table6_reliability": "Reliability — Cronbach's α of the van der Laan scales",
     }
-    for name, df in (("table2", table2), ("table3", table3), ("table4", table4)):
+    for name, df in (
+        ("table2", table2),
+        ("table3", table3),
+        ("table4", table4),
+        ("table5_order", order),
+        ("table6_reliability", reliability),
+    ):
         files.append(dest / f"{name}.csv")
         df.to_csv(files[-1], index=False)
         files.append(dest / f"{name}.md")
         files[-1].write_text(_markdown(df, titles[name]))
     files += _figures(trials, participants, design, dest)
-    return Analysis(trials_df, participants, table2, table3, table4, files)
+    return Analysis(trials_df, participants, table2, table3, table4, files, order, reliability)

@@ -146,19 +146,26 @@ class Design:
     participants: int = 26
     training_trials: int = 4
     experimental_trials: int = 3
-    trial_time: float = 60.0
+    #: The longest trial, s: the thesis gave two minutes.
+    trial_time: float = 120.0
     backend: Literal["kinematic", "rapier"] = "rapier"
     simulated: bool = False
     seed: int | None = None
     scenario: Scenario = field(default_factory=Scenario.thesis)
     controller_mass: float = 0.2
     sample_rate: float = 100.0
+    #: Hypothesis 2 ("no difference in completion time") is tested for equivalence within
+    #: ±this many seconds (TOST): a difference under 5 s — an eighth of the thesis' median
+    #: completion time — is taken as practically irrelevant.
+    equivalence_margin: float = 5.0
 
     def __post_init__(self) -> None:
         if self.participants < 1:
             raise ValueError(f"`participants`: must be ≥ 1, got {self.participants}")
         if self.training_trials < 0 or self.experimental_trials < 1:
             raise ValueError("`experimental_trials` must be ≥ 1 and `training_trials` ≥ 0")
+        if not (self.equivalence_margin > 0):
+            raise ValueError(f"`equivalence_margin`: must be positive, got {self.equivalence_margin}")
         if not (self.trial_time > 0):
             raise ValueError(f"`trial_time`: must be positive, got {self.trial_time}")
         if self.backend not in ("kinematic", "rapier"):
