@@ -142,11 +142,14 @@ def test_live_participant_records_every_trial_with_metadata(tmp_path: Path) -> N
             time.sleep(1.0)  # the trial runs this long
         return ""
 
+    from selfmotion.study.records import Profile
+
     out = tmp_path / "live"
     run_participant(
         design, out, 2, server=str(selfmotion_binary()), answers_csv=str(answers),
         preferences_csv=str(prefs), ask=ask, say=lambda _: None,
         base_config=server_config(f"live-{os.getpid()}"),
+        profile=Profile(24, "female", "right", "occasional", "2026-12-16", "v1.2"),
     )
     files = sorted(p.name for p in (out / "p02").glob("*.mcap"))
     # Participant 2 starts with condition 2 (Table I).

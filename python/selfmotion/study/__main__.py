@@ -7,7 +7,7 @@ import sys
 import time
 from collections.abc import Sequence
 
-from ..errors import SelfmotionError
+from ..errors import SelfmotionError, StudyError
 from .analysis import analyze
 from .design import Design
 from .live import run_participant
@@ -56,6 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "a worst-case sensitivity row is added either way)",
     )
     ana.add_argument("--convention", choices=["matlab", "scipy"], default="matlab", help="statistics as MATLAB (the thesis) or scipy")
+    ana.add_argument("--allow-incomplete", action="store_true", help="analyse an inconsistent study directory anyway (writes problems.md)")
 
     pw = sub.add_parser("power", help="Monte Carlo power of the Wilcoxon signed-rank test")
     pw.add_argument("--effect", type=float, required=True, help="standardised mean difference d_z")
@@ -73,6 +74,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     run.add_argument("--preferences", default=None, help="preference CSV (participant, preferred)")
     run.add_argument("--config", default=None, help="server TOML put before each condition's [teleop] settings")
     run.add_argument("--console", action="store_true", help="also serve the operator console for the participant")
+    run.add_argument("--resume", action="store_true", help="continue a participant: skip recorded trials, redo an interrupted one")
+    run.add_argument("--redo", action="append", default=[], metavar="TRIAL", help="record a trial again, e.g. c1_experimental_2 (the old file is kept)")
+    run.add_argument("--age", type=int, help="participant's age (new participants)")
+    run.add_argument("--gender", help="participant's gender, as they state it")
+    run.add_argument("--handedness", choices=["left", "right", "ambidextrous"])
+    run.add_argument("--vr-experience", choices=["none", "occasional", "regular"])
+    run.add_argument("--consent-date", help="date the consent form was signed, YYYY-MM-DD")
+    run.add_argument("--consent-form", help="version of the consent form signed")
+    run.add_argument("--identity", help="name or e-mail: written only to --keys-dir, never to the study directory")
+    run.add_argument("--keys-dir", help="directory of the pseudonym key file (outside the study directory)")
 
     args = parser.parse_args(argv)
     try:
@@ -85,7 +96,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.no_analysis:
                 _report(analyze(out).files, out)
         elif args.command == "analyze":
-            result = analyze(args.study_dir, args.out, unfinished=args.unfinished, convention=args.convention)
+            result = analyze(
+                args.study_dir, args.out, unfinished=args.unfinished, convention=args.convention,
+                allow_incomplete=args.allow_incomplete,
+            )
             _report(result.files, args.out or args.study_dir)
         elif args.command == "power":
             from ..stats import power
@@ -99,11 +113,25 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"({args.simulations} simulations)"
             )
         else:
+            from .records import Profile
+
             base = open(args.config).read() if args.config else ""
-            run_participant(
+            fields = (args.age, args.gender, args.handedness, args.vr_experience, args.consent_date, args.consent_form)
+            profile = None
+            if any(f is not None for f in fields):
+                if any(f is None for f in fields):
+                    raise StudyError(
+                        "a participant record needs all of --age, --gender, --handedness, --vr-experience, "
+                        "--consent-date and --consent-form"
+                    )
+                profile = Profile(*fields)
+            report = run_participant(
                 _design(args), args.out, args.participant, args.server, args.answers, args.preferences,
-                base_config=base, console=args.console,
+                base_config=base, console=args.console, resume=args.resume, redo=args.redo,
+                profile=profile, keys_dir=args.keys_dir, identity=args.identity,
             )
+            for rel, outcome in report.outcomes.items():
+                print(f"{rel}: {outcome}{' (already recorded)' if rel in report.skipped else ''}")
     except SelfmotionError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -25,8 +25,9 @@ from ..metrics import (
 from ..stats import bootstrap_ci, compare, cronbach_alpha, tost
 from .design import CONDITIONS, Design, condition_order
 from .questionnaire import read_answers, read_preferences, study_paths
+from .records import Manifest
 
-__all__ = ["METRICS", "UNFINISHED_RULES", "Analysis", "TrialMetrics", "analyze", "trial_metrics"]
+__all__ = ["METRICS", "UNFINISHED_RULES", "Analysis", "TrialMetrics", "analyze", "check_study", "trial_metrics"]
 
 #: How trials that never reached the red sphere enter the per-participant values:
 #: ``"exclude"`` (default) leaves them out and counts them; ``"worst_case"`` scores them with the
@@ -141,8 +142,8 @@ def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
     except (KeyError, ValueError):
         raise StudyError(f"{path}: no participant/condition/trial metadata") from None
     state, inputs = log.get("/state"), log.get("/input")
-    if state is None or inputs is None or state.empty:
-        raise StudyError(f"{path}: no /state or /input messages")
+    if state is None or state.empty:
+        raise StudyError(f"{path}: no /state messages")
     robot = log.metadata.get("robot_description", {})
     if "robot_description" in robot:
         kin = _native.Kinematics.from_urdf_string(
@@ -158,8 +159,12 @@ def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
     sc = design.scenario
     ta = trajectory_accuracy(flange, sc.start, sc.end, planes=30, tolerance=0.005)
     ct = completion_time(flange, times, sc.start, sc.end, sc.sphere_radius)
-    ti, hand = _tracked_hand(inputs, design.sample_rate)
-    work = effort_samples(hand, ti, design.controller_mass)
+    if inputs is None or inputs.empty:
+        # Nobody moved the controller (or it was never tracked): no work on it.
+        ti, work = np.zeros(0), np.zeros(0)
+    else:
+        ti, hand = _tracked_hand(inputs, design.sample_rate)
+        work = effort_samples(hand, ti, design.controller_mass)
     ik = np.arange(ti.size)
     return TrialMetrics(
         participant=participant,
@@ -434,11 +439,62 @@ def _figures(
     return files
 
 
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def check_study(root: Path, design: Design) -> list[str]:
+    """What is wrong with a study directory: per participant with any data, a missing
+    experimental recording, a truncated one (no MCAP footer), metadata that does not match its
+    file name, files changed since the manifest recorded them, recordings the manifest does not
+    list, a missing questionnaire."""
+    import re
+
+    problems: list[str] = []
+    manifest = Manifest.load(root)
+    listed = set(manifest.trials) | {r.file for v in manifest.versions.values() for r in v}
+    problems += manifest.verify(root)
+    answers = {(a.participant, a.condition) for a in read_answers(study_paths(root)[0])} if study_paths(root)[0].exists() else set()
+    pattern = re.compile(r"p(\d+)/c([12])_(training|experimental)_(\d+)\.mcap$")
+    seen: set[int] = set()
+    for path in sorted(root.glob("p*/c*_*.mcap")):
+        rel = str(path.relative_to(root))
+        if re.search(r"\.v\d+\.mcap$", rel):
+            continue
+        m = pattern.search(rel)
+        if m is None:
+            problems.append(f"{rel}: not a trial file name")
+            continue
+        seen.add(int(m.group(1)))
+        with open(path, "rb") as f:
+            f.seek(max(0, path.stat().st_size - len(_MCAP_MAGIC)))
+            if f.read() != _MCAP_MAGIC:
+                problems.append(f"{rel}: truncated (no MCAP footer): the recording did not finish")
+                continue
+        if manifest.trials and rel not in listed:
+            problems.append(f"{rel}: not in the manifest")
+        meta = read_log(path, []).session()
+        expected = {"participant": m.group(1).lstrip("0"), "condition": m.group(2), "kind": m.group(3), "trial": m.group(4)}
+        wrong = [k for k, v in expected.items() if meta.get(k) != v]
+        if wrong:
+            problems.append(f"{rel}: metadata {', '.join(f'{k}={meta.get(k)!r}' for k in wrong)} does not match the file name")
+    for p in sorted(seen):
+        if p > design.participants:
+            problems.append(f"p{p:02d}: participant {p} is not in the design (1..{design.participants})")
+        for c in (1, 2):
+            for i in range(1, design.experimental_trials + 1):
+                if not (root / f"p{p:02d}" / f"c{c}_experimental_{i}.mcap").exists():
+                    problems.append(f"p{p:02d}: c{c}_experimental_{i}.mcap missing ({design.experimental_trials} experimental trials per condition)")
+            if (p, c) not in answers:
+                problems.append(f"p{p:02d}: no questionnaire for condition {c}")
+    return problems
+
+
 def analyze(
     study_dir: str | os.PathLike[str],
     out: str | os.PathLike[str] | None = None,
     unfinished: str = "exclude",
     convention: str = "matlab",
+    allow_incomplete: bool = False,
 ) -> Analysis:
     """Analyses a study directory (``study.json``, ``p*/c*_*.mcap``, ``questionnaire.csv``,
     ``preference.csv``) and writes ``trials.csv``, ``participants.csv``, ``table2``–``table4``,
@@ -454,6 +510,10 @@ def analyze(
     :mod:`selfmotion.stats`); completion time (hypothesis 2, "no difference") is also tested for
     equivalence within ``±design.equivalence_margin`` (TOST); medians and r get bootstrap 95 %
     intervals.
+
+    An inconsistent directory (:func:`check_study`) is refused with the list of problems, unless
+    ``allow_incomplete``: then the problems go to ``problems.md`` and unreadable recordings are
+    left out.
     """
     if unfinished not in UNFINISHED_RULES:
         raise ValueError(f"`unfinished`: expected one of {UNFINISHED_RULES}, got {unfinished!r}")
@@ -463,10 +523,25 @@ def analyze(
     design = Design.load(root)
     dest = Path(out) if out is not None else root
     dest.mkdir(parents=True, exist_ok=True)
-    recordings = sorted(root.glob("p*/c*_*.mcap"))
+    recordings = [p for p in sorted(root.glob("p*/c*_*.mcap")) if ".v" not in p.stem]
     if not recordings:
         raise StudyError(f"{root}: no recordings (p*/c*_*.mcap)")
-    trials = [trial_metrics(p, design) for p in recordings]
+    problems = check_study(root, design)
+    if problems and not allow_incomplete:
+        listing = "\n  ".join(problems)
+        raise StudyError(f"{root}: the study directory is inconsistent (allow_incomplete / --allow-incomplete to analyse it anyway):\n  {listing}")
+    broken = {p.split(":")[0] for p in problems if "truncated" in p or "metadata" in p}
+    recordings = [p for p in recordings if str(p.relative_to(root)) not in broken]
+    trials = []
+    for p in recordings:
+        try:
+            trials.append(trial_metrics(p, design))
+        except StudyError as e:
+            if not allow_incomplete:
+                raise
+            problems.append(str(e))
+    if not trials:
+        raise StudyError(f"{root}: no recording could be analysed")
     trials_df = pd.DataFrame([t.row() for t in trials]).sort_values(["participant", "condition", "kind", "trial"])
     exp = trials_df[trials_df.kind == "experimental"]
     participants = _per_participant(exp, unfinished, design.trial_time)
@@ -519,6 +594,9 @@ def analyze(
     table4 = pd.DataFrame(rows)
 
     files = []
+    if problems:
+        files.append(dest / "problems.md")
+        files[-1].write_text("# Problems found in the study directory\n\n" + "".join(f"- {p}\n" for p in problems))
     for name, df in (("trials", trials_df), ("participants", participants)):
         files.append(dest / f"{name}.csv")
         df.to_csv(files[-1], index=False)

@@ -5,6 +5,7 @@ in the study directory."""
 from __future__ import annotations
 
 import csv
+import io
 import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -86,12 +87,16 @@ def read_answers(path: str | os.PathLike[str]) -> list[Answers]:
 
 
 def write_answers(path: str | os.PathLike[str], answers: Iterable[Answers]) -> None:
-    """Writes questionnaires in the :func:`read_answers` format."""
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(FIELDS)
-        for a in sorted(answers, key=lambda a: (a.participant, a.condition)):
-            w.writerow([a.participant, a.condition, *a.items])
+    """Writes questionnaires in the :func:`read_answers` format (atomically: a crash leaves the
+    previous file, never half of it)."""
+    from .records import atomic_write
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(FIELDS)
+    for a in sorted(answers, key=lambda a: (a.participant, a.condition)):
+        w.writerow([a.participant, a.condition, *a.items])
+    atomic_write(Path(path), buf.getvalue())
 
 
 def read_preferences(path: str | os.PathLike[str]) -> dict[int, int]:
@@ -112,12 +117,15 @@ def read_preferences(path: str | os.PathLike[str]) -> dict[int, int]:
 
 
 def write_preferences(path: str | os.PathLike[str], preferences: dict[int, int]) -> None:
-    """Writes ``participant, preferred``."""
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["participant", "preferred"])
-        for p in sorted(preferences):
-            w.writerow([p, preferences[p]])
+    """Writes ``participant, preferred`` (atomically)."""
+    from .records import atomic_write
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["participant", "preferred"])
+    for p in sorted(preferences):
+        w.writerow([p, preferences[p]])
+    atomic_write(Path(path), buf.getvalue())
 
 
 def prompt_answers(
