@@ -172,6 +172,18 @@ class State:
         """Smallest singular value of the Jacobian at the command."""
     @property
     def collision(self) -> bool: ...
+    @property
+    def clearance(self) -> Literal["clear", "near", "stopped", "contact"]:
+        """The clearance indicator: inside a slow distance, at a stop distance, after a contact."""
+    @property
+    def closest(self) -> tuple[str, str, float] | None:
+        """The pair with the smallest distance at the command and that distance, m (negative:
+        penetrating): ``("link 7", "obstacle 0", 0.031)`` — links numbered from the base link (0),
+        obstacles in ``[[obstacles]]`` order, ``"floor"``."""
+    @property
+    def status_pair(self) -> tuple[str, str] | None:
+        """The pair a clearance status (``clearance_near``, ``clearance_stop``, ``contact_escape``,
+        ``collision``) is about."""
 
 class Feedback:
     """Operator feedback of a control period: the joint bars, hints and haptics."""

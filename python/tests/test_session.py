@@ -144,3 +144,24 @@ def test_a_finished_session_refuses_steps() -> None:
     assert s.finish() is None
     with pytest.raises(errors.SessionFinishedError):
         s.step()
+
+
+def test_an_obstacle_in_the_configuration_slows_and_stops_the_flange_before_it() -> None:
+    # A box 10 cm ahead (+x) of the flange at Q0.
+    flange = selfmotion.Kinematics.iiwa7().fk(Q0)[:3, 3]
+    config = (
+        "[[obstacles]]\nname = \"box\"\nshape = \"box\"\nsize = [0.1, 0.4, 0.4]\n"
+        f"position = [{flange[0] + 0.15}, {flange[1]}, {flange[2]}]\n"
+    )
+    s = selfmotion.Session(q0=Q0, config_toml=config)
+    seen = set()
+    st = s.step(right=hand((0.3, -0.2, 1.0)))
+    for k in range(1, 3001):
+        st = s.step(right=hand((0.3 + 0.1 * k / 1000, -0.2, 1.0)))
+        seen.add(st.clearance)
+    assert {"near", "stopped"} <= seen
+    assert st.status == "clearance_stop" and st.status_pair is not None
+    assert st.status_pair[1] == "obstacle 0"
+    closest = st.closest
+    assert closest is not None and closest[1] == "obstacle 0"
+    assert 0.009 <= closest[2] <= 0.0115

@@ -196,6 +196,26 @@ impl PyState {
         self.inner.collision
     }
 
+    #[getter]
+    fn clearance(&self) -> &'static str {
+        self.inner.clearance.as_str()
+    }
+
+    #[getter]
+    fn closest(&self) -> Option<(String, String, f64)> {
+        self.inner
+            .closest
+            .map(|(a, b, d)| (a.to_string(), b.to_string(), d))
+    }
+
+    #[getter]
+    fn status_pair(&self) -> Option<(String, String)> {
+        self.inner
+            .status
+            .pair
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+    }
+
     fn __repr__(&self) -> String {
         let s = &self.inner;
         format!(

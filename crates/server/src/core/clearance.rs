@@ -78,6 +78,23 @@ impl Body {
     }
 }
 
+impl std::fmt::Display for Body {
+    /// `"link 3"` (0 = the base link), `"obstacle 1"` (`[[obstacles]]` order) or `"floor"`.
+    ///
+    /// ```
+    /// use selfmotion_server::core::clearance::Body;
+    /// assert_eq!(Body::Link(3).to_string(), "link 3");
+    /// assert_eq!(Body::Floor.to_string(), "floor");
+    /// ```
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Body::Link(i) => write!(f, "link {i}"),
+            Body::Obstacle(k) => write!(f, "obstacle {k}"),
+            Body::Floor => f.write_str("floor"),
+        }
+    }
+}
+
 /// How close a pair of bodies is, at the command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Proximity {
