@@ -13,8 +13,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
 use selfmotion_kinematics::{Chain, JointGroups, KinematicsState, LinkFrames};
 use selfmotion_server::core::clearance::Clearance;
-use selfmotion_server::core::config::{ClearanceConfig, ObstacleConfig, ObstacleShape};
-use selfmotion_server::{Hand, MeasuredState, OperatorInput, Teleop, TeleopConfig};
+use selfmotion_server::core::config::{ClearanceConfig, ObstacleConfig};
+use selfmotion_server::{Hand, MeasuredState, OperatorInput, Teleop, TeleopConfig, TeleopOutput};
 
 const Q0: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
@@ -26,7 +26,6 @@ fn step(c: &mut Criterion) {
         b.iter(|| state.update(&chain, black_box(&Q0)).unwrap())
     });
 
-    let level = [0.0, 0.0, 0.0, 1.0];
     for (name, right_trigger, left_trigger, shaping, posture) in [
         ("end_effector", 1.0, 0.0, true, false),
         ("null_space", 0.0, 1.0, true, false),
@@ -49,81 +48,63 @@ fn step(c: &mut Criterion) {
         let mut config = TeleopConfig::default();
         config.shaping.enabled = shaping;
         config.posture.enabled = posture;
-        let mut teleop = Teleop::new(Chain::iiwa7(), config).unwrap();
-        // The robot follows the command (an ideal plant), so no cycle re-syncs.
-        let mut measured = MeasuredState::at_rest(&Q0);
-        let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5);
-        let mut seq = 0u64;
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                seq += 1;
-                // A slowly moving hand so every cycle does real work; reset well inside the limits.
-                if seq % 2000 == 0 {
-                    teleop.reset();
-                    measured = MeasuredState::at_rest(&Q0);
-                }
-                let s = (seq % 2000) as f64 * 1e-4;
-                let input = OperatorInput {
-                    seq,
-                    timestamp: 0.0,
-                    right: Hand::at([0.3 + s, -0.1, 1.0], level, right_trigger),
-                    left: Hand::at(
-                        [0.0, 0.3, 1.0],
-                        if seq % 2000 < 2 {
-                            level
-                        } else {
-                            [twist.i, twist.j, twist.k, twist.w]
-                        },
-                        left_trigger,
-                    ),
-                    group: Some(0),
-                };
-                let out = teleop.step(Some(black_box(&input)), &measured, 0.001);
-                measured.q = out.q_cmd;
-                out
-            })
-        });
+        let mut cycle = cycling(
+            Teleop::new(Chain::iiwa7(), config).unwrap(),
+            right_trigger,
+            left_trigger,
+        );
+        g.bench_function(name, |b| b.iter(&mut cycle));
     }
     g.finish();
+}
+
+/// One cycle of `teleop` per call, on an ideal plant (the robot follows the command, so no cycle
+/// re-syncs): the right hand moving slowly so every cycle does real work, the left hand twisted
+/// (group 1 selected), each clutched by its trigger value; reset every 2 s, well inside the limits.
+fn cycling(
+    mut teleop: Teleop,
+    right_trigger: f64,
+    left_trigger: f64,
+) -> impl FnMut() -> TeleopOutput {
+    let level = [0.0, 0.0, 0.0, 1.0];
+    let twist = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.5);
+    let mut measured = MeasuredState::at_rest(&Q0);
+    let mut seq = 0u64;
+    move || {
+        seq += 1;
+        if seq % 2000 == 0 {
+            teleop.reset();
+            measured = MeasuredState::at_rest(&Q0);
+        }
+        let s = (seq % 2000) as f64 * 1e-4;
+        let input = OperatorInput {
+            seq,
+            timestamp: 0.0,
+            right: Hand::at([0.3 + s, -0.1, 1.0], level, right_trigger),
+            left: Hand::at(
+                [0.0, 0.3, 1.0],
+                if seq % 2000 < 2 {
+                    level
+                } else {
+                    [twist.i, twist.j, twist.k, twist.w]
+                },
+                left_trigger,
+            ),
+            group: Some(0),
+        };
+        let out = teleop.step(Some(black_box(&input)), &measured, 0.001);
+        measured.q = out.q_cmd;
+        out
+    }
 }
 
 /// A table under the flange's reach, a shelf beside the elbow and a lamp above: the first two
 /// inside the slow distance of the bench pose's links, so their exact distances are computed.
 fn scene() -> Vec<ObstacleConfig> {
-    let o = |name: &str, shape, size, radius, length, position| ObstacleConfig {
-        name: String::from(name),
-        shape,
-        size,
-        radius,
-        length,
-        position,
-        rpy_deg: [0.0; 3],
-    };
     vec![
-        o(
-            "table",
-            ObstacleShape::Box,
-            [0.8, 0.8, 0.04],
-            0.0,
-            0.0,
-            [0.7, 0.0, 0.38],
-        ),
-        o(
-            "shelf",
-            ObstacleShape::Box,
-            [0.3, 0.05, 0.5],
-            0.0,
-            0.0,
-            [0.3, 0.12, 0.6],
-        ),
-        o(
-            "lamp",
-            ObstacleShape::Capsule,
-            [0.0; 3],
-            0.03,
-            0.3,
-            [0.5, -0.4, 1.0],
-        ),
+        ObstacleConfig::cuboid("table", [0.8, 0.8, 0.04], [0.7, 0.0, 0.38]),
+        ObstacleConfig::cuboid("shelf", [0.3, 0.05, 0.5], [0.3, 0.12, 0.6]),
+        ObstacleConfig::capsule("lamp", 0.03, 0.3, [0.5, -0.4, 1.0]),
     ]
 }
 
@@ -137,7 +118,6 @@ fn clearance(c: &mut Criterion) {
     g.bench_function("update_8_links_floor_3_obstacles_self", |b| {
         b.iter(|| model.update(&chain, black_box(&frames)))
     });
-    let level = [0.0, 0.0, 0.0, 1.0];
     for (name, on) in [
         ("baseline_step_without_clearance", false),
         ("step_with_clearance", true),
@@ -146,29 +126,9 @@ fn clearance(c: &mut Criterion) {
         config.clearance.floor = on;
         config.clearance.self_collision = on;
         let scene = if on { obstacles.clone() } else { Vec::new() };
-        let mut teleop = Teleop::with_obstacles(Chain::iiwa7(), config, &scene).unwrap();
-        let mut measured = MeasuredState::at_rest(&Q0);
-        let mut seq = 0u64;
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                seq += 1;
-                if seq % 2000 == 0 {
-                    teleop.reset();
-                    measured = MeasuredState::at_rest(&Q0);
-                }
-                let s = (seq % 2000) as f64 * 1e-4;
-                let input = OperatorInput {
-                    seq,
-                    timestamp: 0.0,
-                    right: Hand::at([0.3 + s, -0.1, 1.0], level, 1.0),
-                    left: Hand::ABSENT,
-                    group: None,
-                };
-                let out = teleop.step(Some(black_box(&input)), &measured, 0.001);
-                measured.q = out.q_cmd;
-                out
-            })
-        });
+        let teleop = Teleop::with_obstacles(Chain::iiwa7(), config, &scene).unwrap();
+        let mut cycle = cycling(teleop, 1.0, 0.0);
+        g.bench_function(name, |b| b.iter(&mut cycle));
     }
     g.finish();
 }

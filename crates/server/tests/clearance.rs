@@ -24,30 +24,6 @@ use selfmotion_server::{
     TeleopConfig, TeleopOutput,
 };
 
-fn obstacle_box(name: &str, size: [f64; 3], position: [f64; 3]) -> ObstacleConfig {
-    ObstacleConfig {
-        name: name.into(),
-        shape: ObstacleShape::Box,
-        size,
-        radius: 0.0,
-        length: 0.0,
-        position,
-        rpy_deg: [0.0; 3],
-    }
-}
-
-fn sphere(name: &str, radius: f64, position: [f64; 3]) -> ObstacleConfig {
-    ObstacleConfig {
-        name: name.into(),
-        shape: ObstacleShape::Sphere,
-        size: [0.0; 3],
-        radius,
-        length: 0.0,
-        position,
-        rpy_deg: [0.0; 3],
-    }
-}
-
 /// The distances at `q`, by a model of its own (the test's referee).
 fn report_at(chain: &Chain, obstacles: &[ObstacleConfig], q: &[f64]) -> (Clearance, f64) {
     let mut c = Clearance::new(chain, &ClearanceConfig::default(), obstacles).unwrap();
@@ -87,7 +63,7 @@ impl Referee {
     }
 }
 
-fn scene_distance(_chain: &Chain, obstacles: &[ObstacleConfig], q: &[f64]) -> f64 {
+fn scene_distance(obstacles: &[ObstacleConfig], q: &[f64]) -> f64 {
     Referee::new(obstacles).distance(q)
 }
 
@@ -122,7 +98,7 @@ fn distance_to_a_sphere_on_the_flange_axis_is_the_gap_to_its_end_cap() {
     let cap = link7 * nalgebra::Point3::new(0.0, 0.0, 0.035);
     let axis = link7.rotation * Vector3::z();
     let centre = cap.coords + axis * 0.045;
-    let ball = sphere("ball", 0.015, centre.into());
+    let ball = ObstacleConfig::sphere("ball", 0.015, centre.into());
     let mut c = Clearance::new(&chain, &ClearanceConfig::default(), &[ball]).unwrap();
     let r = c.update(&chain, &frames);
     let p = r
@@ -234,7 +210,7 @@ fn penetration_is_a_negative_distance_with_the_way_out() {
     // Inside a box too: a negative distance whose normal points out of it.
     let frames = frames_at(&chain, &Q0);
     let flange = frames.flange().translation.vector;
-    let block = obstacle_box(
+    let block = ObstacleConfig::cuboid(
         "block",
         [0.2, 0.2, 0.2],
         (flange + Vector3::x() * 0.09).into(),
@@ -445,10 +421,8 @@ fn driving_into_the_floor_stops_before_it_and_backing_out_is_not_slowed() {
 fn box_ahead(q0: &[f64], gap: f64) -> (Vector3<f64>, ObstacleConfig) {
     let chain = Chain::iiwa7();
     let flange = chain.flange_pose(q0).unwrap().translation.vector;
-    let (c, d) = report_at(&chain, &[], q0);
-    drop(c);
-    assert!(d > 0.05);
-    let block = obstacle_box(
+    assert!(report_at(&chain, &[], q0).1 > 0.05);
+    let block = ObstacleConfig::cuboid(
         "block",
         [0.1, 0.4, 0.4],
         (flange + Vector3::new(gap + 0.05, 0.0, 0.0)).into(),
@@ -535,7 +509,7 @@ fn a_null_space_turn_towards_a_table_stops_before_it_with_the_flange_held() {
         "the turn swings the elbow"
     );
     // The edge of a table right there, in the elbow's way.
-    let table = obstacle_box("table", [0.1, 0.05, 0.1], elbow.into());
+    let table = ObstacleConfig::cuboid("table", [0.1, 0.05, 0.1], elbow.into());
     let (_, d0) = report_at(&chain, std::slice::from_ref(&table), &Q0);
     assert!(d0 > 0.05, "the table starts out of reach: {d0}");
     let obstacles = [table];
@@ -579,13 +553,13 @@ fn a_contact_holds_until_a_fresh_clutch_then_allows_only_backing_away_slowly() {
         run.step(right_hand(hand.into(), 0.0), Hand::ABSENT, None);
     }
     // Clutched again: down (deeper in) does nothing.
-    let d_before = scene_distance(&chain, &[], &run.q());
+    let d_before = scene_distance(&[], &run.q());
     for _ in 0..500 {
         hand.z -= 0.1 * DT;
         let out = run.step(right_hand(hand.into(), 1.0), Hand::ABSENT, None);
         assert_eq!(out.mode, Mode::EndEffector);
     }
-    let d_after = scene_distance(&chain, &[], &run.q());
+    let d_after = scene_distance(&[], &run.q());
     assert!(d_after >= d_before - 1e-9, "{d_before} → {d_after}");
     // Re-clutch and go up: the arm backs out, slowly, then carries on normally.
     for _ in 0..5 {
@@ -613,7 +587,7 @@ fn a_contact_holds_until_a_fresh_clutch_then_allows_only_backing_away_slowly() {
         speed > 0.0 && speed <= 0.0625 + 1e-3,
         "backing out at {speed} m/s"
     );
-    assert!(scene_distance(&chain, &[], &run.q()) > 0.01);
+    assert!(scene_distance(&[], &run.q()) > 0.01);
     assert!(run.q()[1] < 1.5 && chain.flange_pose(&run.q()).unwrap().translation.z > flange.z);
 }
 
@@ -727,8 +701,8 @@ proptest! {
         let chain = Chain::iiwa7();
         let flange = chain.flange_pose(&Q0).unwrap().translation.vector;
         let obstacles = [
-            obstacle_box("table", [1.0, 1.0, 0.05], [flange.x, flange.y, flange.z - 0.15]),
-            sphere("lamp", 0.05, [flange.x - 0.2, flange.y + 0.25, flange.z + 0.1]),
+            ObstacleConfig::cuboid("table", [1.0, 1.0, 0.05], [flange.x, flange.y, flange.z - 0.15]),
+            ObstacleConfig::sphere("lamp", 0.05, [flange.x - 0.2, flange.y + 0.25, flange.z + 0.1]),
         ];
         let mut run = Run::new(&obstacles, TeleopConfig::default(), &Q0);
         let mut referee = Referee::new(&obstacles);
@@ -866,7 +840,11 @@ fn obstacles_are_validated_like_the_rest_of_the_config() {
 #[test]
 fn the_same_inputs_give_bit_identical_distances() {
     let chain = Chain::iiwa7();
-    let obstacles = [obstacle_box("block", [0.3, 0.3, 0.3], [0.6, 0.0, 0.3])];
+    let obstacles = [ObstacleConfig::cuboid(
+        "block",
+        [0.3, 0.3, 0.3],
+        [0.6, 0.0, 0.3],
+    )];
     let run = || {
         let mut c = Clearance::new(&chain, &ClearanceConfig::default(), &obstacles).unwrap();
         let mut out = Vec::new();

@@ -101,53 +101,20 @@ fn a_cycle_with_two_clients_a_stall_and_the_posture_task_does_not_allocate() {
 
 #[test]
 fn a_cycle_near_obstacles_through_a_contact_and_the_escape_does_not_allocate() {
-    use selfmotion_server::core::config::{ObstacleConfig, ObstacleShape};
+    use selfmotion_server::core::config::ObstacleConfig;
     let chain = Chain::iiwa7();
     let flange = chain.flange_pose(&Q0).unwrap().translation.vector;
-    let o = |name: &str, shape, size, radius, length, position| ObstacleConfig {
-        name: name.into(),
-        shape,
-        size,
-        radius,
-        length,
-        position,
-        rpy_deg: [0.0; 3],
-    };
     // A box ahead of the flange, a ball and a capsule near the arm, and (through the start pose)
     // the wrist inside a cylinder: every query kind, EPA included.
     let obstacles = [
-        o(
+        ObstacleConfig::cuboid(
             "box",
-            ObstacleShape::Box,
             [0.1, 0.4, 0.4],
-            0.0,
-            0.0,
             [flange.x + 0.08, flange.y, flange.z],
         ),
-        o(
-            "ball",
-            ObstacleShape::Sphere,
-            [0.0; 3],
-            0.05,
-            0.0,
-            [flange.x - 0.1, flange.y + 0.12, flange.z],
-        ),
-        o(
-            "pole",
-            ObstacleShape::Capsule,
-            [0.0; 3],
-            0.03,
-            0.5,
-            [0.3, -0.15, 0.6],
-        ),
-        o(
-            "post",
-            ObstacleShape::Cylinder,
-            [0.0; 3],
-            0.04,
-            0.3,
-            [flange.x, flange.y, flange.z],
-        ),
+        ObstacleConfig::sphere("ball", 0.05, [flange.x - 0.1, flange.y + 0.12, flange.z]),
+        ObstacleConfig::capsule("pole", 0.03, 0.5, [0.3, -0.15, 0.6]),
+        ObstacleConfig::cylinder("post", 0.04, 0.3, [flange.x, flange.y, flange.z]),
     ];
     let mut config = TeleopConfig::default();
     config.clearance.avoidance = true;

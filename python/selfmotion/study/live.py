@@ -45,7 +45,7 @@ from .questionnaire import (
     write_answers,
     write_preferences,
 )
-from .records import Manifest, Profile, save_key, save_profile
+from .records import Manifest, Profile, read_profiles, save_key, save_profile
 
 __all__ = ["RunReport", "run_participant"]
 
@@ -260,8 +260,6 @@ def run_participant(
                 f"{rel} exists: use resume to continue participant {participant}, "
                 f"or redo {_trial_name(t)} to record it again (the old file is kept)"
             )
-    from .records import read_profiles
-
     if participant not in read_profiles(root):
         if profile is None:
             raise StudyError(f"participant {participant}: no profile and consent record (age, gender, handedness, VR experience, consent date and form)")

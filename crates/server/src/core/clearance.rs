@@ -862,21 +862,12 @@ pub fn cap_escape_speed(
     factor: f64,
     cartesian_speed: f64,
 ) {
-    let mut scale: f64 = 1.0;
-    for (i, joint) in chain.joints().iter().enumerate() {
-        let max = factor * joint.limits.velocity * dt;
-        if dq[i].abs() > max {
-            scale = scale.min(max / dq[i].abs());
-        }
-    }
-    let v = jacobian.apply(dq);
-    let linear = v.fixed_rows::<3>(0).norm();
+    // The joint limits at `factor` of their speed are those of a period `factor · dt`.
+    crate::core::limits::scale_to_velocity_limits(dq, chain, factor * dt);
+    let linear = jacobian.apply(dq).fixed_rows::<3>(0).norm();
     let max = factor * cartesian_speed * dt;
     if linear > max {
-        scale = scale.min(max / linear);
-    }
-    if scale < 1.0 {
-        *dq *= scale;
+        *dq *= max / linear;
     }
 }
 

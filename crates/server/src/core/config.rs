@@ -382,6 +382,66 @@ pub struct ObstacleConfig {
 }
 
 impl ObstacleConfig {
+    /// A box of edge lengths `size` (m) centred on `position` (m, base frame), unturned.
+    ///
+    /// ```
+    /// use selfmotion_server::core::config::ObstacleConfig;
+    /// let table = ObstacleConfig::cuboid("table", [0.8, 1.2, 0.04], [0.7, 0.0, 0.2]);
+    /// assert!(table.validate().is_ok());
+    /// ```
+    pub fn cuboid(name: &str, size: [f64; 3], position: [f64; 3]) -> Self {
+        Self::unturned(name, ObstacleShape::Box, size, 0.0, 0.0, position)
+    }
+
+    /// A sphere of `radius` (m) centred on `position` (m, base frame).
+    pub fn sphere(name: &str, radius: f64, position: [f64; 3]) -> Self {
+        Self::unturned(name, ObstacleShape::Sphere, [0.0; 3], radius, 0.0, position)
+    }
+
+    /// A cylinder of `radius` and `length` (m) along z, centred on `position` (m, base frame).
+    pub fn cylinder(name: &str, radius: f64, length: f64, position: [f64; 3]) -> Self {
+        Self::unturned(
+            name,
+            ObstacleShape::Cylinder,
+            [0.0; 3],
+            radius,
+            length,
+            position,
+        )
+    }
+
+    /// A capsule of `radius` whose cylindrical part has `length` (m) along z, centred on
+    /// `position` (m, base frame).
+    pub fn capsule(name: &str, radius: f64, length: f64, position: [f64; 3]) -> Self {
+        Self::unturned(
+            name,
+            ObstacleShape::Capsule,
+            [0.0; 3],
+            radius,
+            length,
+            position,
+        )
+    }
+
+    fn unturned(
+        name: &str,
+        shape: ObstacleShape,
+        size: [f64; 3],
+        radius: f64,
+        length: f64,
+        position: [f64; 3],
+    ) -> Self {
+        ObstacleConfig {
+            name: name.to_owned(),
+            shape,
+            size,
+            radius,
+            length,
+            position,
+            rpy_deg: [0.0; 3],
+        }
+    }
+
     /// The obstacle's frame in the base frame.
     pub fn pose(&self) -> nalgebra::IsometryMatrix3<f64> {
         let [r, p, y] = self.rpy_deg.map(f64::to_radians);
@@ -582,6 +642,16 @@ impl TeleopConfig {
                 })
             }
         }
+        fn above(field: &'static str, v: f64, bound: (&str, f64)) -> Result<(), ConfigError> {
+            if v.is_finite() && v > bound.1 {
+                Ok(())
+            } else {
+                Err(ConfigError::InvalidValue {
+                    field,
+                    reason: format!("{v} must be finite and above {} ({})", bound.0, bound.1),
+                })
+            }
+        }
         let c = &self.clutch;
         if !(c.release.is_finite()
             && c.engage.is_finite()
@@ -682,25 +752,14 @@ impl TeleopConfig {
         }
         let cl = &self.clearance;
         non_negative("clearance.stop_distance", cl.stop_distance)?;
-        if !(cl.slow_distance.is_finite() && cl.slow_distance > cl.stop_distance) {
-            return Err(ConfigError::InvalidValue {
-                field: "clearance.slow_distance",
-                reason: format!(
-                    "{} must be finite and above stop_distance ({})",
-                    cl.slow_distance, cl.stop_distance
-                ),
-            });
-        }
+        let stop = ("stop_distance", cl.stop_distance);
+        above("clearance.slow_distance", cl.slow_distance, stop)?;
         non_negative("clearance.self_stop_distance", cl.self_stop_distance)?;
-        if !(cl.self_slow_distance.is_finite() && cl.self_slow_distance > cl.self_stop_distance) {
-            return Err(ConfigError::InvalidValue {
-                field: "clearance.self_slow_distance",
-                reason: format!(
-                    "{} must be finite and above self_stop_distance ({})",
-                    cl.self_slow_distance, cl.self_stop_distance
-                ),
-            });
-        }
+        above(
+            "clearance.self_slow_distance",
+            cl.self_slow_distance,
+            ("self_stop_distance", cl.self_stop_distance),
+        )?;
         if !cl.floor_height.is_finite() {
             return Err(ConfigError::InvalidValue {
                 field: "clearance.floor_height",
@@ -713,15 +772,7 @@ impl TeleopConfig {
                 reason: format!("{} must lie in (0, 1]", cl.escape_speed),
             });
         }
-        if !(cl.avoidance_distance.is_finite() && cl.avoidance_distance > cl.stop_distance) {
-            return Err(ConfigError::InvalidValue {
-                field: "clearance.avoidance_distance",
-                reason: format!(
-                    "{} must be finite and above stop_distance",
-                    cl.avoidance_distance
-                ),
-            });
-        }
+        above("clearance.avoidance_distance", cl.avoidance_distance, stop)?;
         non_negative("clearance.avoidance_speed", cl.avoidance_speed)?;
         positive(
             "input.quaternion_tolerance",

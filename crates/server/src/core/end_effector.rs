@@ -128,8 +128,9 @@ fn null_share(primary: &JointVector, null: &JointVector, chain: &Chain, dt: f64)
     s
 }
 
-/// The automatic secondary task, in SI units (see [`PostureConfig`](super::config::PostureConfig)).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The automatic secondary task, in SI units (see [`PostureConfig`](super::config::PostureConfig));
+/// the default is no task (all gains zero).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Posture {
     pub limit_gain: f64,
     pub preferred: Option<JointVector>,

@@ -391,14 +391,7 @@ impl Teleop {
                 if cl.avoidance {
                     let away = clearance::avoidance_velocity(self.report.near(), cl) * fade;
                     if away.norm() > 0.0 {
-                        posture
-                            .get_or_insert(Posture {
-                                limit_gain: 0.0,
-                                preferred: None,
-                                preferred_gain: 0.0,
-                                extra: JointVector::zeros(),
-                            })
-                            .extra = away;
+                        posture.get_or_insert_with(Posture::default).extra = away;
                     }
                 }
                 let step = end_effector::step(
@@ -454,7 +447,6 @@ impl Teleop {
         twist: f64,
         direction: f64,
     ) -> TeleopOutput {
-        let n = self.chain.dof();
         let mut dq = if dq.iter().all(|v| v.is_finite()) {
             dq
         } else {
@@ -531,10 +523,7 @@ impl Teleop {
             let next = limits::clamp_step(&self.q_cmd, &dq, &self.chain);
             self.shaper.taken(&(next - self.q_cmd), self.dt);
             self.q_cmd = next;
-            self.kin
-                .update(&self.chain, &self.q_cmd.as_slice()[..n])
-                .expect("finite, in range");
-            self.report = self.clearance.update(&self.chain, self.kin.frames());
+            self.refresh_at_command();
         } else {
             self.shaper.reset();
         }
@@ -630,11 +619,17 @@ impl Teleop {
         for i in 0..n {
             self.q_cmd[i] = self.chain.joints()[i].limits.clamp(measured.q[i]);
         }
+        self.refresh_at_command();
+        self.shaper.reset();
+    }
+
+    /// Kinematics and clearance at the (new) command: computed once per command, together.
+    fn refresh_at_command(&mut self) {
+        let n = self.chain.dof();
         self.kin
             .update(&self.chain, &self.q_cmd.as_slice()[..n])
             .expect("finite, in range");
         self.report = self.clearance.update(&self.chain, self.kin.frames());
-        self.shaper.reset();
     }
 
     /// The closest pair, when it is inside its slow distance.
