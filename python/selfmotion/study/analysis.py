@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -133,6 +134,8 @@ def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
     (the thesis sampled at 100 Hz): the flange path from forward kinematics of the measured
     joints, the right controller's path from the recorded inputs."""
     log = read_log(path, ["/state", "/input"])
+    if log.truncated:
+        raise StudyError(f"{path}: truncated (no MCAP footer): the recording did not finish")
     meta = log.session()
     try:
         participant = int(meta["participant"])
@@ -141,6 +144,14 @@ def trial_metrics(path: str | os.PathLike[str], design: Design) -> TrialMetrics:
         index = int(meta["trial"])
     except (KeyError, ValueError):
         raise StudyError(f"{path}: no participant/condition/trial metadata") from None
+    named = _TRIAL_FILE.search(Path(path).as_posix())
+    if named is not None and (int(named.group(1)), int(named.group(2)), named.group(3), int(named.group(4))) != (
+        participant, condition, kind, index
+    ):
+        raise StudyError(
+            f"{path}: metadata participant={participant} condition={condition} kind={kind} "
+            f"trial={index} does not match the file name"
+        )
     state, inputs = log.get("/state"), log.get("/input")
     if state is None or state.empty:
         raise StudyError(f"{path}: no /state messages")
@@ -439,44 +450,32 @@ def _figures(
     return files
 
 
-_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_TRIAL_FILE = re.compile(r"p(\d+)/c([12])_(training|experimental)_(\d+)\.mcap$")
 
 
 def check_study(root: Path, design: Design) -> list[str]:
-    """What is wrong with a study directory: per participant with any data, a missing
-    experimental recording, a truncated one (no MCAP footer), metadata that does not match its
-    file name, files changed since the manifest recorded them, recordings the manifest does not
-    list, a missing questionnaire."""
-    import re
-
+    """What is wrong with a study directory, without reading the recordings (:func:`analyze`
+    adds what reading them finds: a truncated recording, metadata that does not match its file
+    name): per participant with any data, a missing experimental recording or questionnaire,
+    files changed since the manifest recorded them, recordings the manifest does not list."""
     problems: list[str] = []
     manifest = Manifest.load(root)
     listed = set(manifest.trials) | {r.file for v in manifest.versions.values() for r in v}
     problems += manifest.verify(root)
-    answers = {(a.participant, a.condition) for a in read_answers(study_paths(root)[0])} if study_paths(root)[0].exists() else set()
-    pattern = re.compile(r"p(\d+)/c([12])_(training|experimental)_(\d+)\.mcap$")
+    q_path = study_paths(root)[0]
+    answers = {(a.participant, a.condition) for a in read_answers(q_path)} if q_path.exists() else set()
     seen: set[int] = set()
     for path in sorted(root.glob("p*/c*_*.mcap")):
         rel = str(path.relative_to(root))
         if re.search(r"\.v\d+\.mcap$", rel):
             continue
-        m = pattern.search(rel)
+        m = _TRIAL_FILE.search(rel)
         if m is None:
             problems.append(f"{rel}: not a trial file name")
             continue
         seen.add(int(m.group(1)))
-        with open(path, "rb") as f:
-            f.seek(max(0, path.stat().st_size - len(_MCAP_MAGIC)))
-            if f.read() != _MCAP_MAGIC:
-                problems.append(f"{rel}: truncated (no MCAP footer): the recording did not finish")
-                continue
         if manifest.trials and rel not in listed:
             problems.append(f"{rel}: not in the manifest")
-        meta = read_log(path, []).session()
-        expected = {"participant": m.group(1).lstrip("0"), "condition": m.group(2), "kind": m.group(3), "trial": m.group(4)}
-        wrong = [k for k, v in expected.items() if meta.get(k) != v]
-        if wrong:
-            problems.append(f"{rel}: metadata {', '.join(f'{k}={meta.get(k)!r}' for k in wrong)} does not match the file name")
     for p in sorted(seen):
         if p > design.participants:
             problems.append(f"p{p:02d}: participant {p} is not in the design (1..{design.participants})")
@@ -527,19 +526,15 @@ def analyze(
     if not recordings:
         raise StudyError(f"{root}: no recordings (p*/c*_*.mcap)")
     problems = check_study(root, design)
-    if problems and not allow_incomplete:
-        listing = "\n  ".join(problems)
-        raise StudyError(f"{root}: the study directory is inconsistent (allow_incomplete / --allow-incomplete to analyse it anyway):\n  {listing}")
-    broken = {p.split(":")[0] for p in problems if "truncated" in p or "metadata" in p}
-    recordings = [p for p in recordings if str(p.relative_to(root)) not in broken]
     trials = []
     for p in recordings:
         try:
             trials.append(trial_metrics(p, design))
         except StudyError as e:
-            if not allow_incomplete:
-                raise
             problems.append(str(e))
+    if problems and not allow_incomplete:
+        listing = "\n  ".join(problems)
+        raise StudyError(f"{root}: the study directory is inconsistent (allow_incomplete / --allow-incomplete to analyse it anyway):\n  {listing}")
     if not trials:
         raise StudyError(f"{root}: no recording could be analysed")
     trials_df = pd.DataFrame([t.row() for t in trials]).sort_values(["participant", "condition", "kind", "trial"])

@@ -148,7 +148,11 @@ pub fn read_log(path: &Path, topics: &[&str]) -> Result<Log, LogError> {
             reason: "no MCAP magic at the start".into(),
         });
     }
-    let mut log = Log::default();
+    // A finished file ends with the magic after its summary; anything else did not finish.
+    let mut log = Log {
+        truncated: !buf.ends_with(mcap::MAGIC),
+        ..Log::default()
+    };
     let options = mcap::read::Options::IgnoreEndMagic.into();
     for record in mcap::read::LinearReader::new_with_options(&buf, options).map_err(not_mcap)? {
         match record {
