@@ -137,6 +137,7 @@ def test_reaching_the_red_sphere_completes_the_trial(tmp_path: Path) -> None:
     sc = design.scenario
     design = replace(design, scenario=replace(sc, end=sc.start + np.array([0.0, 0.0, 0.06])))
     tag = f"sphere-{os.getpid()}"
+    ended = threading.Event()
     config = server_config(tag)
 
     class Participant(Experimenter):
@@ -147,7 +148,10 @@ def test_reaching_the_red_sphere_completes_the_trial(tmp_path: Path) -> None:
                 threading.Thread(target=self.drive, daemon=True).start()
                 return ""
             if "reached the red sphere" in prompt:
-                time.sleep(6.0)  # the experimenter's Enter comes after the trial ended itself
+                # The experimenter presses Enter only once the runner said the trial ended (at
+                # the latest after a minute: then the trial was aborted and the test fails).
+                ended.wait(60.0)
+                ended.clear()
                 return ""
             return super().__call__(prompt)
 
@@ -172,9 +176,12 @@ def test_reaching_the_red_sphere_completes_the_trial(tmp_path: Path) -> None:
                         return
                     time.sleep(0.01)
 
-    said: list[str] = []
+    def say(text: str) -> None:
+        if "trial ended" in text:
+            ended.set()
+
     report = run_participant(
         design, tmp_path / "study", 1, server=str(selfmotion_binary()), answers_csv=_answers(tmp_path),
-        ask=Participant(), say=said.append, base_config=config, profile=PROFILE,
+        ask=Participant(), say=say, base_config=config, profile=PROFILE,
     )
     assert set(report.outcomes.values()) == {"completed"}, report  # type: ignore[attr-defined]
