@@ -183,6 +183,8 @@ pub fn fri_sim(
         .map_err(|e| FriSimError::Invalid(e.to_string()))?;
     let period = f64::from(options.period_ms) * 1e-3;
     let late_after = options.late_after_ms.map_or(period, |ms| ms * 1e-3);
+    // An unanswered message counts as missed once no reply to it could still be on time.
+    let expire_after = (2.0 * period).max(late_after);
     let mut sim_config = config.clone();
     sim_config.loop_.rate_hz = 1.0 / period;
     let mut arm = simulated_backend(&sim_config, &chain, &q0)?.ok_or_else(|| {
@@ -231,7 +233,8 @@ pub fn fri_sim(
         let now = Instant::now();
         // Messages never answered count as missed.
         outstanding.retain(|(s, sent_at)| {
-            let expired = now.duration_since(*sent_at).as_secs_f64() > 2.0 * period && *s != seq;
+            let expired =
+                now.duration_since(*sent_at).as_secs_f64() > expire_after && *s != seq;
             if expired {
                 if window.len() == 100 {
                     window.remove(0);
@@ -420,7 +423,9 @@ pub fn fri_sim(
             };
             let (_, sent_at) = outstanding.swap_remove(i);
             let rtt = arrived.saturating_duration_since(sent_at).as_secs_f64();
-            let on_time = answered == seq && rtt <= late_after;
+            // By default (late-after = the period) only the reply to the latest message can be
+            // on time; a longer late-after also accepts one that arrives after the next send.
+            let on_time = rtt <= late_after;
             if window.len() == 100 {
                 window.remove(0);
             }

@@ -14,8 +14,9 @@ use crate::config::ServiceNames;
 use crate::core::input::{Hand, OperatorInput};
 use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg, State, StateError};
 
-/// How many of the newest states and feedbacks a client keeps queued between two reads.
-const CLIENT_BUFFER: usize = 16;
+/// How many of the newest states and feedbacks a client keeps queued between two reads: a quarter
+/// second at 1 kHz, so a reader descheduled on a busy machine still sees a one-cycle haptic pulse.
+const CLIENT_BUFFER: usize = 256;
 
 /// How often a waiting read polls, a compromise between latency and CPU.
 const POLL: Duration = Duration::from_micros(200);
