@@ -66,6 +66,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     pw.add_argument("--simulations", type=int, default=2000)
     pw.add_argument("--seed", type=int, default=0)
 
+    cal = sub.add_parser("calibrate", help="simulate and analyse the study over several seeds and compare with the thesis")
+    _common(cal)
+    cal.add_argument("--seeds", type=int, default=10, help="studies simulated (default 10)")
+    cal.add_argument("--first-seed", type=int, default=1)
+    cal.add_argument("--jobs", type=int, default=1, help="participants simulated in parallel")
+    cal.add_argument("--resume", action="store_true", help="reuse seeds already simulated in --out")
+
     run = sub.add_parser("run", help="run one participant with a live server (`selfmotion serve` per trial)")
     _common(run)
     run.add_argument("--participant", type=int, required=True)
@@ -101,6 +108,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                 allow_incomplete=args.allow_incomplete,
             )
             _report(result.files, args.out or args.study_dir)
+        elif args.command == "calibrate":
+            from .calibration import calibrate
+
+            calibration = calibrate(
+                args.out, seeds=args.seeds, design=_design(args), jobs=args.jobs,
+                first_seed=args.first_seed, resume=args.resume,
+            )
+            print(calibration.files[-1].read_text())
+            written = ", ".join(str(f) for f in calibration.files)
+            print(f"{calibration.matched} of {len(calibration.table)} targets met; wrote {written}")
         elif args.command == "power":
             from ..stats import power
 

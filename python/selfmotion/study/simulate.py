@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
 from pathlib import Path
 
@@ -13,7 +13,7 @@ import numpy as np
 from .. import _native
 from ..metrics import van_der_laan
 from .design import CONDITION_CONFIG, Design, Trial, trial_file
-from .operator import ParticipantModel, TrialOutcome, run_trial
+from .operator import Memory, ParticipantModel, TrialOutcome, run_trial
 from .questionnaire import Answers, study_paths, write_answers, write_preferences
 
 __all__ = ["simulate_participant", "simulate_study", "simulated_answers"]
@@ -37,9 +37,10 @@ def simulated_answers(
     done = float(np.mean([o.completed for o in outcomes]))
     stalls = float(np.mean([max(0, o.stalls - o.adjustments) for o in outcomes]))
     duration = float(np.mean([o.duration for o in outcomes]))
-    usefulness = -1.0 + 2.5 * done - 0.3 * stalls - 0.02 * max(0.0, duration - 20.0)
-    # Fighting the arm (letting go and grabbing again because it does not follow) is annoying.
-    satisfaction = usefulness - 0.3 * np.log1p(np.mean([o.reclutches for o in outcomes]))
+    usefulness = -0.9 + 2.5 * done - 0.35 * stalls - 0.03 * max(0.0, duration - 25.0)
+    # Fighting the arm (letting go and grabbing again more than the reach needs) is annoying.
+    extra = float(np.mean([max(0, o.reclutches - 5) for o in outcomes]))
+    satisfaction = usefulness - 0.3 - 0.15 * float(np.log1p(extra))
     items = []
     for i in range(1, 10):
         latent = (usefulness if i in (1, 3, 5, 7, 9) else satisfaction) + model.acceptance_bias
@@ -55,6 +56,7 @@ def simulate_participant(
     rng = np.random.default_rng(_trial_seed(seed, participant))
     model = ParticipantModel.sample(rng)
     experience = {1: 0, 2: 0}
+    memory = Memory()
     outcomes: dict[int, list[TrialOutcome]] = {1: [], 2: []}
     for trial in design.trials(participant):
         path = trial_file(study_dir, trial)
@@ -78,6 +80,7 @@ def simulate_participant(
                 model.learned(experience[trial.condition]),
                 rng,
                 design.trial_time,
+                memory=memory,
             )
         finally:
             session.finish()
@@ -112,7 +115,12 @@ def simulate_study(
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = [pool.submit(simulate_participant, design, str(out), p, seed) for p in participants]
-            results = [f.result() for f in futures]
+            results = []
+            for f in as_completed(futures):
+                results.append(f.result())
+                if progress:
+                    progress(f"participant {results[-1][0]}/{design.participants} done")
+            results.sort(key=lambda r: r[0])
     else:
         results = []
         for p in participants:
