@@ -180,10 +180,12 @@ class ParticipantModel:
 @dataclass
 class Memory:
     """What a participant carries from trial to trial: the hand turn that freed the arm under
-    end-effector control, the twist direction that worked with the novel controller."""
+    end-effector control; the twist direction and how long it was held when the novel controller
+    last freed the arm."""
 
     ee_turn: Vec | None = None
     nv_sign: float | None = None
+    nv_time: float | None = None
 
 
 @dataclass
@@ -347,6 +349,7 @@ def run_trial(
     fraction_at_stall = 0.0
     best_fraction = 0.0
     twist_sign = memory.nv_sign if memory.nv_sign is not None else float(rng.choice([-1.0, 1.0]))
+    adjust_for = memory.nv_time if memory.nv_time is not None else model.adjust_time
     twist_from, twist_to, twist_at = 0.0, 0.0, 0.0
     twist_angle = 0.0
     flipped = False
@@ -466,7 +469,10 @@ def run_trial(
                 else:
                     phase, phase_since = "adjust", t
                     if outcome.adjustments > 0 and fraction < last_adjust_fraction + 0.01:
-                        twist_sign = -twist_sign  # the last turn did not free the path
+                        # The last turn did not free the path: the other way, and further (the
+                        # first part only undoes the last turn).
+                        twist_sign = -twist_sign
+                        adjust_for = min(adjust_for * 1.6, 12.0)
                     last_adjust_fraction = fraction
                     flipped = False
                     q_engaged = p_q.copy()
@@ -479,7 +485,7 @@ def run_trial(
             if not flipped and t - phase_since > 0.6 + model.delay and moved < 0.01:
                 twist_sign, flipped, phase_since = -twist_sign, True, t
                 twist_from, twist_to, twist_at = twist_angle, twist_sign * model.twist, t
-            elif t - phase_since > model.adjust_time:
+            elif t - phase_since > adjust_for:
                 phase, phase_since = "release_left", t
                 twist_from, twist_to, twist_at = twist_angle, 0.0, t
         elif phase == "release_left":
@@ -587,6 +593,7 @@ def run_trial(
             break
     if outcome.completed and condition == 2 and outcome.adjustments > 0:
         memory.nv_sign = twist_sign
+        memory.nv_time = adjust_for
     outcome.duration = t
     outcome.max_fraction = best_fraction
     return outcome

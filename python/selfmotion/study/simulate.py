@@ -31,16 +31,18 @@ def simulated_answers(
     rng: np.random.Generator,
 ) -> Answers:
     """Questionnaire answers of a simulated participant: a latent acceptance from how the
-    condition's experimental trials went (finished or not, how often the arm stalled, how long it
-    took, how often they had to re-grab an arm that did not follow) plus the participant's bias, each item drawn around it and coded as on the form
-    (items 3, 6, 8 mirrored)."""
+    condition's experimental trials went (finished or not, how often the arm stalled with no tool
+    to free it, how long it took) and a latent satisfaction from it less the annoyance of
+    re-grabbing more than the path needs, plus the participant's bias; each item drawn around it
+    and coded as on the form (items 3, 6, 8 mirrored). A calibrated stand-in, not a model of
+    opinion (``docs/simulated-study/model.md``)."""
     done = float(np.mean([o.completed for o in outcomes]))
     stalls = float(np.mean([max(0, o.stalls - o.adjustments) for o in outcomes]))
     duration = float(np.mean([o.duration for o in outcomes]))
-    usefulness = -0.9 + 2.5 * done - 0.35 * stalls - 0.03 * max(0.0, duration - 25.0)
+    usefulness = -0.8 + 2.5 * done - 0.5 * stalls - 0.03 * max(0.0, duration - 25.0)
     # Fighting the arm (letting go and grabbing again more than the reach needs) is annoying.
     extra = float(np.mean([max(0, o.reclutches - 5) for o in outcomes]))
-    satisfaction = usefulness - 0.3 - 0.15 * float(np.log1p(extra))
+    satisfaction = usefulness - 0.35 - 0.15 * float(np.log1p(extra))
     items = []
     for i in range(1, 10):
         latent = (usefulness if i in (1, 3, 5, 7, 9) else satisfaction) + model.acceptance_bias
