@@ -12,14 +12,19 @@ import pandas as pd
 
 from . import _native
 
-__all__ = ["Log", "read_log", "vector_column"]
+__all__ = ["RECORDING_METADATA", "Log", "read_log", "vector_column"]
+
+
+#: The metadata record with the recording's start on the wall clock (``start_time_unix_ns``).
+RECORDING_METADATA = "selfmotion.recording"
 
 
 class Log(dict[str, pd.DataFrame]):
-    """Per channel (``"/input"``, ``"/state"``, ``"/feedback"``, ``"/tf"``) a DataFrame with one row
-    per message: ``log_time`` (ns, int64), ``t`` (s, float64) and one float64 column per number
-    of the JSON message — nested names joined with ``.``, array elements as ``name[i]``
-    (``q[0]``, ``right.position[2]``, …).
+    """Per channel (``"/input"``, ``"/state"``, ``"/feedback"``, ``"/tf"``, ``"/robot_description"``)
+    a DataFrame with one row per message: ``log_time`` (ns since the Unix epoch, int64), ``t``
+    (session time, s, float64: ``(log_time − start) · 1e-9``, see :attr:`start_time_unix_ns`) and
+    one float64 column per number of the JSON message — nested names joined with ``.``, array
+    elements as ``name[i]`` (``q[0]``, ``right.position[2]``, …).
 
     Attributes:
         metadata: the file's metadata records by name, e.g. ``"robot_description"`` (URDF, base
@@ -31,6 +36,12 @@ class Log(dict[str, pd.DataFrame]):
     metadata: dict[str, dict[str, str]]
     truncated: bool
     path: str
+
+    @property
+    def start_time_unix_ns(self) -> int:
+        """The wall clock at session time 0, ns since the Unix epoch (0 for recordings made before
+        log times were put on the epoch, whose log time is the session time)."""
+        return int(self.metadata.get(RECORDING_METADATA, {}).get("start_time_unix_ns", 0))
 
     def session(self) -> dict[str, str]:
         """The ``selfmotion.session`` metadata (empty if the recording has none)."""
@@ -51,14 +62,16 @@ def read_log(path: str | os.PathLike[str], channels: Iterable[str] | None = None
     topics = None if channels is None else [str(c) for c in channels]
     tables, metadata, truncated = _native.read_log(os.fspath(path), topics)
     log = Log()
+    log.metadata = metadata
+    start = log.start_time_unix_ns
     for topic, (log_time, columns) in tables.items():
         data: dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]] = {
             "log_time": log_time,
-            "t": log_time.astype(np.float64) * 1e-9,
+            # Integer difference first: epoch nanoseconds do not fit a float64 exactly.
+            "t": (log_time - start).astype(np.float64) * 1e-9,
         }
         data.update({k: v for k, v in columns.items() if k not in ("log_time", "t")})
         log[topic] = pd.DataFrame(data)
-    log.metadata = metadata
     log.truncated = truncated
     log.path = os.fspath(path)
     return log

@@ -82,10 +82,72 @@ fn recording_counts_match_and_transforms_animate_the_arm() {
     assert_eq!(transforms.len(), 8);
     assert_eq!(transforms[0]["parent_frame_id"], "link_0");
     assert_eq!(transforms[7]["child_frame_id"], "link_ee");
-    // The URDF travels with the file.
+    // The URDF travels with the file: as an attachment, and as the first message on
+    // `/robot_description` (what Foxglove's 3D panel reads).
     let bytes = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert_eq!(summary.attachment_indexes.len(), 1);
+    let description: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/robot_description")
+        .collect();
+    assert_eq!(description.len(), 1);
+    let schema = description[0].channel.schema.as_ref().unwrap();
+    assert_eq!(schema.name, "std_msgs/msg/String");
+    let text: serde_json::Value = serde_json::from_slice(&description[0].data).unwrap();
+    assert_eq!(text["data"], Chain::iiwa7().urdf());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn log_times_are_on_the_unix_epoch_and_transforms_are_stamped_with_them() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-rec-epoch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("epoch.mcap");
+    let before = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 1).unwrap();
+    run(&mut recorder, 300);
+    recorder.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let header = mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    match header {
+        mcap::records::Record::Header(h) => {
+            assert_eq!(h.library, selfmotion_server::record::writer::LIBRARY);
+            assert!(h.library.starts_with("selfmotion "));
+        }
+        other => panic!("the file starts with {other:?}"),
+    }
+    let log = selfmotion_server::record::read_log(&path, &[]).unwrap();
+    let start = log.start_time_unix_ns();
+    assert!(start >= before, "start {start} before {before}");
+    let states = &log.channels["/state"];
+    let t = states.column("t").unwrap();
+    for (i, &lt) in states.log_time.iter().enumerate() {
+        assert_eq!(lt, start + (t[i] * 1e9).round() as u64);
+    }
+    for m in mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+    {
+        if m.channel.topic == "/tf" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let stamp = &v["transforms"][0]["timestamp"];
+            let ns =
+                stamp["sec"].as_u64().unwrap() * 1_000_000_000 + stamp["nsec"].as_u64().unwrap();
+            assert_eq!(
+                ns, m.log_time,
+                "a transform is stamped with its message's log time"
+            );
+        }
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -380,7 +380,7 @@ fn recording_survives_a_killed_server_up_to_the_last_flushed_chunk() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("killed.mcap");
     let mut server = Server::start("kill", &["--record", path.to_str().unwrap()]);
-    std::thread::sleep(selfmotion_server::record::FLUSH_INTERVAL * 4);
+    std::thread::sleep(std::time::Duration::from_secs(2));
     server.child.as_mut().unwrap().kill().unwrap(); // SIGKILL: no chance to finalise
     server.child.as_mut().unwrap().wait().unwrap();
     let bytes = std::fs::read(&path).unwrap();
@@ -388,14 +388,13 @@ fn recording_survives_a_killed_server_up_to_the_last_flushed_chunk() {
         mcap::Summary::read(&bytes)
             .map(|s| s.is_none())
             .unwrap_or(true),
-        "no footer after a crash"
+        "no summary after a crash"
     );
+    // The file ends with a provisional footer: every message in it reads without an error.
     let mut states = 0;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
-        match m {
-            Ok(m) if m.channel.topic == "/state" => states += 1,
-            Ok(_) => {}
-            Err(_) => break, // the unfinished tail
+        if m.unwrap().channel.topic == "/state" {
+            states += 1;
         }
     }
     assert!(states > 500, "only {states} states readable");

@@ -134,7 +134,10 @@ fn recording_reads_back_with_metadata_and_decimation() {
     let state = &log.channels["/state"];
     assert_eq!(state.len(), 100);
     assert_eq!(state.column("q[3]").unwrap()[99], st.q[3]);
-    assert_eq!(state.log_time[0], 10_000_000);
+    // Log times are on the Unix epoch; the first state is 10 ms into the session.
+    assert!(log.start_time_unix_ns() > 1_700_000_000_000_000_000);
+    assert_eq!(state.log_time[0] - log.start_time_unix_ns(), 10_000_000);
+    assert_eq!(log.session_time(state.log_time[0]), 0.01);
     let only = read_log(&path, &["/input"]).unwrap();
     assert_eq!(only.channels.keys().collect::<Vec<_>>(), ["/input"]);
     assert_eq!(

@@ -233,8 +233,7 @@ pub fn fri_sim(
         let now = Instant::now();
         // Messages never answered count as missed.
         outstanding.retain(|(s, sent_at)| {
-            let expired =
-                now.duration_since(*sent_at).as_secs_f64() > expire_after && *s != seq;
+            let expired = now.duration_since(*sent_at).as_secs_f64() > expire_after && *s != seq;
             if expired {
                 if window.len() == 100 {
                     window.remove(0);

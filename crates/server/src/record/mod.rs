@@ -11,7 +11,8 @@ pub mod writer;
 
 pub use reader::{ChannelTable, Log, LogError, read_log};
 pub use writer::{
-    FLUSH_INTERVAL, Failure, Record, Recorder, RecorderError, RecordingSummary, SESSION_METADATA,
+    FLUSH_INTERVAL, Failure, LIBRARY, RECORDING_METADATA, Record, Recorder, RecorderError,
+    RecordingSummary, SESSION_METADATA,
 };
 
 use crate::cycle::{CycleReport, CycleSink};

@@ -2,8 +2,8 @@
 //! message, one `f64` column per number in the JSON message (nested names joined with `.`,
 //! array elements as `name[i]`), plus the file's metadata records.
 //!
-//! A file whose writer died (no summary, no end magic) is read up to its last complete chunk and
-//! marked [`Log::truncated`].
+//! A file whose writer died or is still writing (no DataEnd and summary; a provisional footer, or
+//! cut anywhere) is read up to its last complete chunk and marked [`Log::truncated`].
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -124,12 +124,30 @@ fn flatten(prefix: &str, value: &serde_json::Value, out: &mut Vec<(String, f64)>
 /// A recording, read.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Log {
-    /// Tables by topic (`/input`, `/state`, `/feedback`, `/tf`).
+    /// Tables by topic (`/input`, `/state`, `/feedback`, `/tf`, `/robot_description`).
     pub channels: BTreeMap<String, ChannelTable>,
     /// Metadata records by name (`robot_description`, `selfmotion.session`, …).
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Whether the file ended early (the writer did not finish it).
     pub truncated: bool,
+}
+
+impl Log {
+    /// The wall clock at session time 0, ns since the Unix epoch, from the
+    /// [`RECORDING_METADATA`](super::writer::RECORDING_METADATA) record (0 for recordings whose
+    /// log time is the session time).
+    pub fn start_time_unix_ns(&self) -> u64 {
+        self.metadata
+            .get(super::writer::RECORDING_METADATA)
+            .and_then(|m| m.get("start_time_unix_ns"))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0)
+    }
+
+    /// Session time of a log time, s.
+    pub fn session_time(&self, log_time: u64) -> f64 {
+        log_time.saturating_sub(self.start_time_unix_ns()) as f64 * 1e-9
+    }
 }
 
 /// Reads a recording; `topics` limits which channels are decoded (all when empty).
@@ -148,9 +166,12 @@ pub fn read_log(path: &Path, topics: &[&str]) -> Result<Log, LogError> {
             reason: "no MCAP magic at the start".into(),
         });
     }
-    // A finished file ends with the magic after its summary; anything else did not finish.
+    // A finished file has a DataEnd record before its summary and ends with the magic; one cut
+    // short, or still being written (it ends with a provisional summary-less footer), has no
+    // DataEnd, and one with anything after its end is damaged.
+    let ends_well = buf.ends_with(mcap::MAGIC);
     let mut log = Log {
-        truncated: !buf.ends_with(mcap::MAGIC),
+        truncated: true,
         ..Log::default()
     };
     let options = mcap::read::Options::IgnoreEndMagic.into();
@@ -159,7 +180,10 @@ pub fn read_log(path: &Path, topics: &[&str]) -> Result<Log, LogError> {
             Ok(mcap::records::Record::Metadata(m)) => {
                 log.metadata.insert(m.name, m.metadata);
             }
-            Ok(mcap::records::Record::DataEnd(_)) => break,
+            Ok(mcap::records::Record::DataEnd(_)) => {
+                log.truncated = !ends_well;
+                break;
+            }
             Ok(_) => {}
             Err(_) => {
                 log.truncated = true;

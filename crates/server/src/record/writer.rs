@@ -3,10 +3,20 @@
 //! The control loop calls [`Recorder::record`], which copies a fixed-size record into the ring
 //! and never blocks; the writer thread turns records into JSON messages on the channels
 //! `/input`, `/state`, `/feedback` and `/tf` (`foxglove.FrameTransforms`, one transform per
-//! joint from forward kinematics, so Foxglove's 3D panel shows the moving arm), with the URDF as
-//! an attachment and as metadata. The file is flushed chunk by chunk (at least every
-//! [`FLUSH_INTERVAL`]), so it stays readable up to the last chunk if the process dies;
-//! [`Recorder::finish`] writes the summary.
+//! joint from forward kinematics), and `/robot_description` once at the start (the URDF as a
+//! `std_msgs/msg/String`, which Foxglove's 3D panel reads to draw the arm on `/tf`); the URDF is
+//! also an attachment and metadata.
+//!
+//! **Time** is on the Unix epoch: a message's log time is the wall clock when recording started
+//! plus the session time `t` of the message (monotonic), and the start is in the
+//! [`RECORDING_METADATA`] record (`start_time_unix_ns`), so `t = (log_time − start) · 1e-9`.
+//!
+//! **Crash tolerance**: chunks are assembled in memory and written whole, at the latest every
+//! [`FLUSH_INTERVAL`], each write followed by a provisional footer without a summary and the end
+//! magic (which the next write overwrites). So the file on disk is always a complete MCAP file:
+//! a killed process loses at most that interval, and any reader — the reference ones included,
+//! which look for the footer first — reads the rest in order. [`Recorder::finish`] writes the
+//! summary and the real footer.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -17,6 +27,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use mcap::write::NoSeek;
 use nalgebra::{IsometryMatrix3, UnitQuaternion};
 use serde_json::json;
 use thiserror::Error;
@@ -26,8 +37,15 @@ use selfmotion_kinematics::{Chain, LinkFrames};
 use super::ring::{Consumer, Producer, ring};
 use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
 
-/// How often the writer flushes a chunk to disk at the latest.
-pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
+/// How often the writer writes a chunk to disk at the latest (the most a crash loses).
+pub const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
+
+/// Name of the MCAP metadata record describing the recording itself: `start_time_unix_ns` (the
+/// wall clock at `t = 0`), `writer` (selfmotion and its version).
+pub const RECORDING_METADATA: &str = "selfmotion.recording";
+
+/// The MCAP header's `library` and the [`RECORDING_METADATA`] `writer`.
+pub const LIBRARY: &str = concat!("selfmotion ", env!("CARGO_PKG_VERSION"));
 
 /// Name of the MCAP metadata record with the caller's key/value pairs (study, participant, …).
 pub const SESSION_METADATA: &str = "selfmotion.session";
@@ -164,6 +182,7 @@ impl Recorder {
                     metadata: metadata.clone(),
                 })
                 .map_err(mcap_err)?;
+            writer.mcap.flush().map_err(mcap_err)?;
         }
         let (producer, mut consumer) = ring::<Record>(capacity);
         let failure = Arc::new(Failure::default());
@@ -254,12 +273,65 @@ impl Failure {
     }
 }
 
+/// A provisional end of file: a Footer record saying "no summary" (opcode 0x02, length 20, zero
+/// summary start, offset start and CRC), then the end magic.
+const PROVISIONAL_TAIL: [u8; 37] = {
+    let mut tail = [0u8; 37];
+    tail[0] = 0x02;
+    tail[1] = 20;
+    let mut i = 0;
+    while i < 8 {
+        tail[29 + i] = mcap::MAGIC[i];
+        i += 1;
+    }
+    tail
+};
+
+/// The recording's file: what mcap writes is held until mcap flushes (at each chunk's end), then
+/// written in one go followed by [`PROVISIONAL_TAIL`], and the position moved back over the tail
+/// so the next write replaces it. Once `closing` is set the last flush writes no tail and cuts
+/// the file at its real end.
+struct TailedFile {
+    file: BufWriter<File>,
+    pending: Vec<u8>,
+    closing: Arc<AtomicBool>,
+}
+
+impl std::io::Write for TailedFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.pending.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        use std::io::Seek;
+        let closing = self.closing.load(Ordering::Acquire);
+        if !closing {
+            self.pending.extend_from_slice(&PROVISIONAL_TAIL);
+        }
+        self.file.write_all(&self.pending)?;
+        self.file.flush()?;
+        self.pending.clear();
+        let file = self.file.get_mut();
+        if closing {
+            let end = file.stream_position()?;
+            file.set_len(end)?;
+        } else {
+            file.seek(std::io::SeekFrom::Current(-(PROVISIONAL_TAIL.len() as i64)))?;
+        }
+        Ok(())
+    }
+}
+
 struct Writer {
-    mcap: mcap::Writer<BufWriter<File>>,
+    mcap: mcap::Writer<NoSeek<TailedFile>>,
+    closing: Arc<AtomicBool>,
+    /// Wall clock at `t = 0`, ns since the Unix epoch.
+    start_unix_ns: u64,
     chain: Chain,
     frames: LinkFrames,
-    channels: [u16; 4],
-    sequence: [u32; 4],
+    channels: [u16; 5],
+    sequence: [u32; 5],
     summary: RecordingSummary,
     tf_every: u64,
     states: u64,
@@ -270,6 +342,7 @@ const INPUT: usize = 0;
 const STATE: usize = 1;
 const FEEDBACK: usize = 2;
 const TF: usize = 3;
+const DESCRIPTION: usize = 4;
 
 fn mcap_err(e: mcap::McapError) -> RecorderError {
     // The OS cause (ENOSPC, EIO, …) is in the source chain, not in mcap's own message.
@@ -294,12 +367,32 @@ impl Writer {
         tf_every: u64,
         path: PathBuf,
     ) -> Result<Self, RecorderError> {
+        let closing = Arc::new(AtomicBool::new(false));
+        // Without seeking, mcap assembles each chunk in memory and writes it whole: a crash
+        // never leaves a half-written chunk (with a placeholder length) for readers to trip on.
         let mut mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(256 * 1024))
             .profile("")
-            .create(out)
+            .library(LIBRARY)
+            .disable_seeking(true)
+            .create(NoSeek::new(TailedFile {
+                file: out,
+                pending: Vec::with_capacity(512 * 1024),
+                closing: closing.clone(),
+            }))
             .map_err(mcap_err)?;
+        let start_unix_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        mcap.write_metadata(&mcap::records::Metadata {
+            name: RECORDING_METADATA.into(),
+            metadata: BTreeMap::from([
+                ("start_time_unix_ns".to_owned(), start_unix_ns.to_string()),
+                ("writer".to_owned(), LIBRARY.to_owned()),
+            ]),
+        })
+        .map_err(mcap_err)?;
         let urdf = chain.urdf().as_bytes().to_vec();
         mcap.attach(&mcap::Attachment {
             log_time: 0,
@@ -318,7 +411,7 @@ impl Writer {
             metadata: meta,
         })
         .map_err(mcap_err)?;
-        let mut channels = [0u16; 4];
+        let mut channels = [0u16; 5];
         for (i, (topic, schema_name, schema)) in schemas().into_iter().enumerate() {
             let schema_id = mcap
                 .add_schema(schema_name, "jsonschema", schema.as_bytes())
@@ -327,12 +420,14 @@ impl Writer {
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
                 .map_err(mcap_err)?;
         }
-        Ok(Writer {
+        let mut writer = Writer {
             mcap,
+            closing,
+            start_unix_ns,
             frames: LinkFrames::new(&chain),
             chain,
             channels,
-            sequence: [0; 4],
+            sequence: [0; 5],
             summary: RecordingSummary {
                 path,
                 ..Default::default()
@@ -340,7 +435,17 @@ impl Writer {
             tf_every,
             states: 0,
             last_flush: Instant::now(),
-        })
+        };
+        let urdf = json!({ "data": writer.chain.urdf() });
+        writer.write(DESCRIPTION, 0.0, &urdf)?;
+        // On disk at once: a crash in the first interval still leaves a readable file.
+        writer.mcap.flush().map_err(mcap_err)?;
+        Ok(writer)
+    }
+
+    /// Log time of session time `t`: the recording's start on the wall clock plus `t`, ns.
+    fn log_time(&self, t: f64) -> u64 {
+        self.start_unix_ns + nanos(t)
     }
 
     fn write(
@@ -354,8 +459,8 @@ impl Writer {
         let header = mcap::records::MessageHeader {
             channel_id: self.channels[channel],
             sequence: self.sequence[channel],
-            log_time: nanos(t),
-            publish_time: nanos(t),
+            log_time: self.log_time(t),
+            publish_time: self.log_time(t),
         };
         self.mcap
             .write_to_known_channel(&header, &data)
@@ -364,7 +469,8 @@ impl Writer {
             INPUT => self.summary.input += 1,
             STATE => self.summary.state += 1,
             FEEDBACK => self.summary.feedback += 1,
-            _ => self.summary.tf += 1,
+            TF => self.summary.tf += 1,
+            _ => {}
         }
         Ok(())
     }
@@ -424,8 +530,9 @@ impl Writer {
         if self.chain.link_frames(&s.q[..n], &mut self.frames).is_err() {
             return json!({ "transforms": [] });
         }
-        let sec = s.t.max(0.0).floor();
-        let stamp = json!({ "sec": sec as u64, "nsec": ((s.t.max(0.0) - sec) * 1e9) as u32 });
+        // The stamp is the message's own log time, split exactly (integer nanoseconds).
+        let ns = self.log_time(s.t);
+        let stamp = json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 });
         let mut parent_name = self.chain.base_link().to_owned();
         let mut parent = IsometryMatrix3::identity();
         let mut list = Vec::with_capacity(self.frames.len());
@@ -448,13 +555,14 @@ impl Writer {
 
     fn finish(&mut self, dropped: u64) -> Result<RecordingSummary, RecorderError> {
         self.summary.dropped = dropped;
+        self.closing.store(true, Ordering::Release);
         self.mcap.finish().map_err(mcap_err)?;
         Ok(self.summary.clone())
     }
 }
 
 /// `(topic, schema name, JSON schema)` of every channel.
-pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
+pub(crate) fn schemas() -> [(&'static str, &'static str, String); 5] {
     let number = json!({ "type": "number" });
     let integer = json!({ "type": "integer" });
     let numbers = json!({ "type": "array", "items": { "type": "number" } });
@@ -592,5 +700,15 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 4] {
         ),
         ("/feedback", "selfmotion.Feedback", feedback.to_string()),
         ("/tf", "foxglove.FrameTransforms", tf.to_string()),
+        (
+            "/robot_description",
+            "std_msgs/msg/String",
+            json!({
+                "type": "object",
+                "properties": { "data": { "type": "string", "description": "The robot's URDF (XML)" } },
+                "required": ["data"],
+            })
+            .to_string(),
+        ),
     ]
 }
