@@ -101,6 +101,65 @@ fn recording_counts_match_and_transforms_animate_the_arm() {
 }
 
 #[test]
+fn joint_states_are_shaped_like_ros_with_urdf_names_and_exactly_dof_entries() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-rec-js-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("js.mcap");
+    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 10).unwrap();
+    run(&mut recorder, 200);
+    recorder.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let names: Vec<String> = Chain::iiwa7()
+        .joints()
+        .iter()
+        .map(|j| j.name.clone())
+        .collect();
+    let mut seen = BTreeMap::new();
+    let mut states = Vec::new();
+    for m in mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+    {
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        match m.channel.topic.as_str() {
+            "/state" => {
+                assert!(v["mode_name"].is_string() && v["status_name"].is_string());
+                states.push(v);
+            }
+            topic @ ("/joint_states" | "/joint_commands") => {
+                let schema = m.channel.schema.as_ref().unwrap();
+                assert_eq!(schema.name, "sensor_msgs/msg/JointState");
+                let stamp = &v["header"]["stamp"];
+                let ns = stamp["sec"].as_u64().unwrap() * 1_000_000_000
+                    + stamp["nsec"].as_u64().unwrap();
+                assert_eq!(ns, m.log_time);
+                let got: Vec<String> = serde_json::from_value(v["name"].clone()).unwrap();
+                assert_eq!(got, names);
+                assert_eq!(v["position"].as_array().unwrap().len(), 7);
+                // The test's states carry no torque: no effort, as ROS leaves it empty.
+                assert!(v["effort"].as_array().unwrap().is_empty());
+                seen.entry(topic.to_owned())
+                    .or_insert_with(Vec::new)
+                    .push(v);
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(seen["/joint_states"].len(), 200);
+    assert_eq!(seen["/joint_commands"].len(), 200);
+    let last = states.last().unwrap();
+    for i in 0..7 {
+        assert_eq!(seen["/joint_states"][199]["position"][i], last["q"][i]);
+        assert_eq!(seen["/joint_states"][199]["velocity"][i], last["qd"][i]);
+        assert_eq!(
+            seen["/joint_commands"][199]["position"][i],
+            last["q_cmd"][i]
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn log_times_are_on_the_unix_epoch_and_transforms_are_stamped_with_them() {
     let dir = std::env::temp_dir().join(format!("selfmotion-rec-epoch-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -3,9 +3,10 @@
 //! The control loop calls [`Recorder::record`], which copies a fixed-size record into the ring
 //! and never blocks; the writer thread turns records into JSON messages on the channels
 //! `/input`, `/state`, `/feedback` and `/tf` (`foxglove.FrameTransforms`, one transform per
-//! joint from forward kinematics), and `/robot_description` once at the start (the URDF as a
-//! `std_msgs/msg/String`, which Foxglove's 3D panel reads to draw the arm on `/tf`); the URDF is
-//! also an attachment and metadata.
+//! joint from forward kinematics), `/joint_states` and `/joint_commands` (shaped like
+//! `sensor_msgs/msg/JointState`, URDF joint names), and `/robot_description` once at the start
+//! (the URDF as a `std_msgs/msg/String`, which Foxglove's 3D panel reads to draw the arm on
+//! `/tf`); the URDF is also an attachment and metadata.
 //!
 //! **Time** is on the Unix epoch: a message's log time is the wall clock when recording started
 //! plus the session time `t` of the message (monotonic), and the start is in the
@@ -35,6 +36,8 @@ use thiserror::Error;
 use selfmotion_kinematics::{Chain, LinkFrames};
 
 use super::ring::{Consumer, Producer, ring};
+use crate::core::status::StatusCode;
+use crate::core::switcher::Mode;
 use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
 
 /// How often the writer writes a chunk to disk at the latest (the most a crash loses).
@@ -330,8 +333,10 @@ struct Writer {
     start_unix_ns: u64,
     chain: Chain,
     frames: LinkFrames,
-    channels: [u16; 5],
-    sequence: [u32; 5],
+    channels: [u16; CHANNELS],
+    sequence: [u32; CHANNELS],
+    /// The URDF names of the movable joints, base to tip.
+    joint_names: Vec<String>,
     summary: RecordingSummary,
     tf_every: u64,
     states: u64,
@@ -343,6 +348,10 @@ const STATE: usize = 1;
 const FEEDBACK: usize = 2;
 const TF: usize = 3;
 const DESCRIPTION: usize = 4;
+const JOINT_STATES: usize = 5;
+const JOINT_COMMANDS: usize = 6;
+/// Channels of a recording.
+const CHANNELS: usize = 7;
 
 fn mcap_err(e: mcap::McapError) -> RecorderError {
     // The OS cause (ENOSPC, EIO, …) is in the source chain, not in mcap's own message.
@@ -411,7 +420,7 @@ impl Writer {
             metadata: meta,
         })
         .map_err(mcap_err)?;
-        let mut channels = [0u16; 5];
+        let mut channels = [0u16; CHANNELS];
         for (i, (topic, schema_name, schema)) in schemas().into_iter().enumerate() {
             let schema_id = mcap
                 .add_schema(schema_name, "jsonschema", schema.as_bytes())
@@ -420,6 +429,7 @@ impl Writer {
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
                 .map_err(mcap_err)?;
         }
+        let joint_names = chain.joints().iter().map(|j| j.name.clone()).collect();
         let mut writer = Writer {
             mcap,
             closing,
@@ -427,7 +437,8 @@ impl Writer {
             frames: LinkFrames::new(&chain),
             chain,
             channels,
-            sequence: [0; 5],
+            sequence: [0; CHANNELS],
+            joint_names,
             summary: RecordingSummary {
                 path,
                 ..Default::default()
@@ -508,8 +519,15 @@ impl Writer {
                 self.write(INPUT, *t, &v)
             }
             Record::State(s) => {
-                let v = serde_json::to_value(s).map_err(|e| RecorderError::Mcap(e.to_string()))?;
+                let mut v =
+                    serde_json::to_value(s).map_err(|e| RecorderError::Mcap(e.to_string()))?;
+                v["mode_name"] = json!(Mode::from_code(s.mode).map_or("unknown", Mode::as_str));
+                v["status_name"] =
+                    json!(StatusCode::from_code(s.status).map_or("unknown", StatusCode::as_str));
                 self.write(STATE, s.t, &v)?;
+                let (measured, commanded) = self.joint_states(s);
+                self.write(JOINT_STATES, s.t, &measured)?;
+                self.write(JOINT_COMMANDS, s.t, &commanded)?;
                 if self.states % self.tf_every == 0 {
                     let tf = self.transforms(s);
                     self.write(TF, s.t, &tf)?;
@@ -522,6 +540,38 @@ impl Writer {
                 self.write(FEEDBACK, f.t, &v)
             }
         }
+    }
+
+    /// `sensor_msgs/JointState`-shaped messages of a state: the measured joints (position,
+    /// velocity, and effort when the backend measures torques — an all-zero torque means it does
+    /// not, and the effort is left empty as ROS does) and the commanded positions; exactly `dof`
+    /// entries, named as in the URDF.
+    fn joint_states(&self, s: &RobotStateMsg) -> (serde_json::Value, serde_json::Value) {
+        let n = (s.dof as usize).min(self.joint_names.len()).min(s.q.len());
+        let ns = self.log_time(s.t);
+        let header = json!({
+            "stamp": { "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 },
+            "frame_id": "",
+        });
+        let names = &self.joint_names[..n];
+        let measured_effort = s.torque[..n].iter().any(|&t| t != 0.0);
+        let effort: &[f64] = if measured_effort { &s.torque[..n] } else { &[] };
+        let measured = json!({
+            "header": header,
+            "name": names,
+            "position": &s.q[..n],
+            "velocity": &s.qd[..n],
+            "effort": effort,
+        });
+        let empty: &[f64] = &[];
+        let commanded = json!({
+            "header": header,
+            "name": names,
+            "position": &s.q_cmd[..n],
+            "velocity": empty,
+            "effort": empty,
+        });
+        (measured, commanded)
     }
 
     /// `foxglove.FrameTransforms`: parent → child for every link, from FK of the measured joints.
@@ -562,7 +612,7 @@ impl Writer {
 }
 
 /// `(topic, schema name, JSON schema)` of every channel.
-pub(crate) fn schemas() -> [(&'static str, &'static str, String); 5] {
+pub(crate) fn schemas() -> [(&'static str, &'static str, String); CHANNELS] {
     let number = json!({ "type": "number" });
     let integer = json!({ "type": "integer" });
     let numbers = json!({ "type": "array", "items": { "type": "number" } });
@@ -710,5 +760,49 @@ pub(crate) fn schemas() -> [(&'static str, &'static str, String); 5] {
             })
             .to_string(),
         ),
+        (
+            "/joint_states",
+            "sensor_msgs/msg/JointState",
+            joint_state_schema("measured joints: position rad, velocity rad/s, effort N·m (empty when not measured)"),
+        ),
+        (
+            "/joint_commands",
+            "sensor_msgs/msg/JointState",
+            joint_state_schema("commanded joint positions, rad (velocity and effort empty)"),
+        ),
     ]
+}
+
+/// JSON schema of a `sensor_msgs/msg/JointState`-shaped message.
+fn joint_state_schema(description: &str) -> String {
+    let numbers =
+        |d: &str| json!({ "type": "array", "items": { "type": "number" }, "description": d });
+    json!({
+        "type": "object",
+        "description": description,
+        "properties": {
+            "header": {
+                "type": "object",
+                "properties": {
+                    "stamp": {
+                        "type": "object",
+                        "properties": {
+                            "sec": { "type": "integer", "minimum": 0 },
+                            "nsec": { "type": "integer", "minimum": 0, "maximum": 999_999_999 },
+                        },
+                        "required": ["sec", "nsec"],
+                        "description": "time since the Unix epoch",
+                    },
+                    "frame_id": { "type": "string" },
+                },
+                "required": ["stamp", "frame_id"],
+            },
+            "name": { "type": "array", "items": { "type": "string" }, "description": "URDF joint names, base to tip" },
+            "position": numbers("rad, one per name"),
+            "velocity": numbers("rad/s, one per name or empty"),
+            "effort": numbers("N·m, one per name or empty"),
+        },
+        "required": ["header", "name", "position", "velocity", "effort"],
+    })
+    .to_string()
 }
