@@ -305,10 +305,12 @@ class Client:
 def read_log(
     path: str | PathLike[str], topics: Sequence[str] | None = None
 ) -> tuple[
-    dict[str, tuple[npt.NDArray[np.int64], dict[str, FloatArray]]],
+    dict[str, tuple[npt.NDArray[np.int64], dict[str, FloatArray], dict[str, list[str | None]]]],
     dict[str, dict[str, str]],
     bool,
 ]: ...
+def recording_schemas() -> dict[str, tuple[str, str]]:
+    """The channels a recording has: ``{topic: (schema name, JSON schema text)}``."""
 def trajectory_accuracy(
     path: ArrayLike, start: ArrayLike, end: ArrayLike, planes: int, tolerance: float
 ) -> tuple[float, FloatArray, FloatArray, list[int]]: ...

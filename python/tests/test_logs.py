@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import selfmotion
@@ -62,3 +63,52 @@ def test_a_file_cut_short_reads_up_to_its_last_chunk(tmp_path: Path) -> None:
     part = selfmotion.read_log(cut, channels=["/state"])
     assert part.truncated and not whole.truncated
     assert 0 < len(part["/state"]) < len(whole["/state"])
+
+
+def test_columns_are_typed_as_their_schema_says_on_a_utc_time_index(tmp_path: Path) -> None:
+    path = tmp_path / "typed.mcap"
+    with selfmotion.Session(record=path) as s:
+        st = s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=1.0), periods=50)
+    log = selfmotion.read_log(path)
+    state = log["/state"]
+    assert isinstance(state.index, pd.DatetimeIndex) and state.index.name == "time"
+    assert str(state.index.tz) == "UTC"
+    assert int(state.index[0].value) == int(state["log_time"].iloc[0])
+    for col in ("cycle", "mode", "status", "status_joint", "dof", "status_pair[0]"):
+        assert state[col].dtype == np.int64, col
+    for col in ("has_target", "collision", "has_owner"):
+        assert state[col].dtype == bool, col
+    assert state["q[0]"].dtype == np.float64 and state["t"].dtype == np.float64
+    assert isinstance(state["mode_name"].dtype, pd.CategoricalDtype)
+    assert state["mode_name"].iloc[-1] == st.mode
+    assert state["status_name"].iloc[-1] == st.status
+    assert log["/input"]["right.tracked"].dtype == np.int64
+    assert log["/feedback"]["singular"].dtype == bool
+    assert isinstance(log["/tf"]["transforms[0].child_frame_id"].dtype, pd.CategoricalDtype)
+
+
+def test_per_joint_frames_are_named_by_urdf_joint(tmp_path: Path) -> None:
+    path = tmp_path / "joints.mcap"
+    with selfmotion.Session(record=path) as s:
+        for k in range(100):
+            s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0 + 1e-4 * k), trigger=1.0))
+    log = selfmotion.read_log(path)
+    measured = log.joints()
+    assert list(measured.columns) == selfmotion.Kinematics.iiwa7().joint_names
+    np.testing.assert_array_equal(measured.to_numpy(), vector_column(log["/state"], "q", 7))
+    np.testing.assert_array_equal(log.joints("velocity").to_numpy(), vector_column(log["/state"], "qd", 7))
+    commanded = log.joints(channel="/joint_commands")
+    np.testing.assert_array_equal(commanded.to_numpy(), vector_column(log["/state"], "q_cmd", 7))
+    with pytest.raises(KeyError):
+        log.joints("effort")  # the kinematic arm measures no torque: effort is empty
+
+
+def test_a_channel_without_messages_is_an_empty_frame(tmp_path: Path) -> None:
+    path = tmp_path / "empty.mcap"
+    selfmotion.Session(record=path).finish()
+    log = selfmotion.read_log(path)
+    assert {"/state", "/input", "/feedback", "/tf", "/joint_states"} <= set(log)
+    assert log["/state"].empty and list(log["/state"].columns[:2]) == ["log_time", "t"]
+    assert len(log["/robot_description"]) == 1
+    only = selfmotion.read_log(path, channels=["/feedback"])
+    assert list(only) == ["/feedback"] and only["/feedback"].empty

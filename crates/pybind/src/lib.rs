@@ -39,7 +39,8 @@ type AccuracyTuple<'py> = (
 /// One message layout: name, type name, size, align, fields (name, offset, size).
 type LayoutTuple = (String, String, usize, usize, Vec<(String, usize, usize)>);
 
-/// Reads an MCAP recording: `({topic: (log_time_ns, {column: values})}, metadata, truncated)`.
+/// Reads an MCAP recording: `({topic: (log_time_ns, {column: values}, {text column: values})},
+/// metadata, truncated)`.
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
 fn read_log<'py>(
@@ -56,10 +57,23 @@ fn read_log<'py>(
         for (name, values) in &table.columns {
             columns.set_item(name, array1(py, values))?;
         }
+        let text = PyDict::new(py);
+        for (name, values) in &table.text {
+            text.set_item(name, values)?;
+        }
         let times: Vec<i64> = table.log_time.iter().map(|&t| t as i64).collect();
-        channels.set_item(topic, (PyArray1::from_vec(py, times), columns))?;
+        channels.set_item(topic, (PyArray1::from_vec(py, times), columns, text))?;
     }
     Ok((channels, log.metadata, log.truncated))
+}
+
+/// The channels a recording has: `{topic: (schema name, JSON schema)}`.
+#[pyfunction]
+fn recording_schemas() -> BTreeMap<&'static str, (&'static str, String)> {
+    selfmotion_server::record::channel_schemas()
+        .into_iter()
+        .map(|(topic, name, schema)| (topic, (name, schema)))
+        .collect()
 }
 
 /// Trajectory accuracy: `(value, barycentres (planes, 3) with NaN rows, errors (planes,), empty)`.
@@ -199,6 +213,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<session::PySession>()?;
     m.add_class::<client::PyClient>()?;
     m.add_function(wrap_pyfunction!(read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(recording_schemas, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory_accuracy, m)?)?;
     m.add_function(wrap_pyfunction!(completion_time, m)?)?;
     m.add_function(wrap_pyfunction!(effort_samples, m)?)?;

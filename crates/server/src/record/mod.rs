@@ -12,7 +12,7 @@ pub mod writer;
 pub use reader::{ChannelTable, Log, LogError, read_log};
 pub use writer::{
     FLUSH_INTERVAL, Failure, LIBRARY, RECORDING_METADATA, Record, Recorder, RecorderError,
-    RecordingSummary, SESSION_METADATA,
+    RecordingSummary, SESSION_METADATA, channel_schemas,
 };
 
 use crate::cycle::{CycleReport, CycleSink};

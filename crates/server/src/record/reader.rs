@@ -1,6 +1,7 @@
 //! Reading the server's MCAP recordings back as columns: one table per channel, one row per
-//! message, one `f64` column per number in the JSON message (nested names joined with `.`,
-//! array elements as `name[i]`), plus the file's metadata records.
+//! message, one `f64` column per number (or boolean) and one text column per string in the JSON
+//! message (nested names joined with `.`, array elements as `name[i]`), plus the file's metadata
+//! records.
 //!
 //! A file whose writer died or is still writing (no DataEnd and summary; a provisional footer, or
 //! cut anywhere) is read up to its last complete chunk and marked [`Log::truncated`].
@@ -50,7 +51,11 @@ pub struct ChannelTable {
     /// Columns in order of first appearance; each as long as `log_time` (NaN where a message
     /// lacks the field).
     pub columns: Vec<(String, Vec<f64>)>,
+    /// Text columns (JSON strings: mode and status names, frame ids, joint names), named the
+    /// same way; `None` where a message lacks the field.
+    pub text: Vec<(String, Vec<Option<String>>)>,
     index: HashMap<String, usize>,
+    text_index: HashMap<String, usize>,
 }
 
 impl ChannelTable {
@@ -69,11 +74,38 @@ impl ChannelTable {
         self.index.get(name).map(|&i| self.columns[i].1.as_slice())
     }
 
+    /// The text column called `name`.
+    pub fn text_column(&self, name: &str) -> Option<&[Option<String>]> {
+        self.text_index
+            .get(name)
+            .map(|&i| self.text[i].1.as_slice())
+    }
+
     fn push(&mut self, log_time: u64, value: &serde_json::Value) {
         let row = self.log_time.len();
         self.log_time.push(log_time);
         let mut fields = Vec::new();
-        flatten("", value, &mut fields);
+        let mut texts = Vec::new();
+        flatten("", value, &mut fields, &mut texts);
+        for (name, v) in texts {
+            let i = match self.text_index.get(&name) {
+                Some(&i) => i,
+                None => {
+                    self.text.push((name.clone(), vec![None; row]));
+                    self.text_index.insert(name, self.text.len() - 1);
+                    self.text.len() - 1
+                }
+            };
+            let col = &mut self.text[i].1;
+            if col.len() == row {
+                col.push(Some(v));
+            }
+        }
+        for (_, col) in &mut self.text {
+            if col.len() == row {
+                col.push(None);
+            }
+        }
         for (name, v) in fields {
             let i = match self.index.get(&name) {
                 Some(&i) => i,
@@ -97,14 +129,20 @@ impl ChannelTable {
     }
 }
 
-fn flatten(prefix: &str, value: &serde_json::Value, out: &mut Vec<(String, f64)>) {
+fn flatten(
+    prefix: &str,
+    value: &serde_json::Value,
+    out: &mut Vec<(String, f64)>,
+    texts: &mut Vec<(String, String)>,
+) {
     use serde_json::Value;
     match value {
         Value::Number(n) => out.push((prefix.to_owned(), n.as_f64().unwrap_or(f64::NAN))),
         Value::Bool(b) => out.push((prefix.to_owned(), f64::from(u8::from(*b)))),
+        Value::String(text) => texts.push((prefix.to_owned(), text.clone())),
         Value::Array(items) => {
             for (i, item) in items.iter().enumerate() {
-                flatten(&format!("{prefix}[{i}]"), item, out);
+                flatten(&format!("{prefix}[{i}]"), item, out, texts);
             }
         }
         Value::Object(map) => {
@@ -114,10 +152,10 @@ fn flatten(prefix: &str, value: &serde_json::Value, out: &mut Vec<(String, f64)>
                 } else {
                     format!("{prefix}.{k}")
                 };
-                flatten(&name, v, out);
+                flatten(&name, v, out, texts);
             }
         }
-        Value::String(_) | Value::Null => {}
+        Value::Null => {}
     }
 }
 

@@ -611,6 +611,11 @@ impl Writer {
     }
 }
 
+/// `(topic, schema name, JSON schema)` of every channel a recording has.
+pub fn channel_schemas() -> Vec<(&'static str, &'static str, String)> {
+    schemas().into_iter().collect()
+}
+
 /// `(topic, schema name, JSON schema)` of every channel.
 pub(crate) fn schemas() -> [(&'static str, &'static str, String); CHANNELS] {
     let number = json!({ "type": "number" });
