@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -93,6 +94,20 @@ def _integer_patterns(schema: dict[str, Any], prefix: str = "") -> list[str]:
     return [prefix] if kind == "integer" and prefix else []
 
 
+@functools.cache
+def _recording_schemas() -> dict[str, tuple[str, str]]:
+    """The channels a recording has (fixed for this build: read once)."""
+    return _native.recording_schemas()
+
+
+@functools.cache
+def _integer_columns(topic: str) -> re.Pattern[str] | None:
+    """The columns of ``topic`` its schema declares integer (``None``: none, or not our channel)."""
+    schema = _recording_schemas().get(topic)
+    patterns = _integer_patterns(json.loads(schema[1])) if schema is not None else []
+    return re.compile("|".join(f"(?:{p})" for p in patterns)) if patterns else None
+
+
 _FLAGS = re.compile(r"^(.*\.)?(has_[a-z_]+|collision|singular)$")
 
 
@@ -121,7 +136,7 @@ def read_log(path: str | os.PathLike[str], channels: Iterable[str] | None = None
     """
     topics = None if channels is None else [str(c) for c in channels]
     tables, metadata, truncated = _native.read_log(os.fspath(path), topics)
-    schemas = _native.recording_schemas()
+    schemas = _recording_schemas()
     log = Log()
     log.metadata = metadata
     start = log.start_time_unix_ns
@@ -138,12 +153,7 @@ def read_log(path: str | os.PathLike[str], channels: Iterable[str] | None = None
             data[name] = pd.Categorical(values) if len(set(values)) <= 64 else pd.array(values, dtype="string")
         index = pd.DatetimeIndex(pd.to_datetime(log_time, unit="ns", utc=True), name="time")
         frame = pd.DataFrame(data, index=index)
-        integer = None
-        if topic in schemas:
-            patterns = _integer_patterns(json.loads(schemas[topic][1]))
-            if patterns:
-                integer = re.compile("|".join(f"(?:{p})" for p in patterns))
-        log[topic] = _typed(frame, integer)
+        log[topic] = _typed(frame, _integer_columns(topic))
     log.truncated = truncated
     log.path = os.fspath(path)
     return log

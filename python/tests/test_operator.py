@@ -71,8 +71,7 @@ def test_sampled_participants_stay_in_the_published_ranges() -> None:
 def test_tremor_has_its_peak_acceleration_at_its_frequency() -> None:
     dt = 1e-3
     tremor = Tremor(0.02 * G, 9.0, np.random.default_rng(1))
-    t = np.arange(0.0, 8.0, dt)
-    x = np.array([tremor.step(float(ti), dt) for ti in t])[:, 0]
+    x = np.array([tremor.step(dt) for _ in range(8000)])[:, 0]
     a = np.diff(x, 2) / dt**2
     assert np.max(np.abs(a)) <= 0.02 * G * 1.1
     assert np.max(np.abs(a)) >= 0.02 * G * 0.3

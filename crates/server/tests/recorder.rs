@@ -3,6 +3,7 @@
 mod common;
 
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 use common::*;
 use selfmotion_kinematics::Chain;
@@ -55,6 +56,24 @@ fn run(recorder: &mut Recorder, cycles: u64) {
     }
 }
 
+/// Records `cycles` cycles into a fresh file (`/tf` every `tf_every`-th state) and finishes it:
+/// the directory (to remove), the file and its bytes.
+fn recorded(tag: &str, cycles: u64, tf_every: u64) -> (PathBuf, PathBuf, Vec<u8>) {
+    let dir = std::env::temp_dir().join(format!("selfmotion-rec-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{tag}.mcap"));
+    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, tf_every).unwrap();
+    run(&mut recorder, cycles);
+    recorder.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    (dir, path, bytes)
+}
+
+/// A `{sec, nsec}` stamp as nanoseconds.
+fn stamp_ns(stamp: &serde_json::Value) -> u64 {
+    stamp["sec"].as_u64().unwrap() * 1_000_000_000 + stamp["nsec"].as_u64().unwrap()
+}
+
 #[test]
 fn recording_counts_match_and_transforms_animate_the_arm() {
     let dir = std::env::temp_dir().join(format!("selfmotion-rec-{}", std::process::id()));
@@ -102,13 +121,7 @@ fn recording_counts_match_and_transforms_animate_the_arm() {
 
 #[test]
 fn joint_states_are_shaped_like_ros_with_urdf_names_and_exactly_dof_entries() {
-    let dir = std::env::temp_dir().join(format!("selfmotion-rec-js-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("js.mcap");
-    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 10).unwrap();
-    run(&mut recorder, 200);
-    recorder.finish().unwrap();
-    let bytes = std::fs::read(&path).unwrap();
+    let (dir, _, bytes) = recorded("js", 200, 10);
     let names: Vec<String> = Chain::iiwa7()
         .joints()
         .iter()
@@ -129,10 +142,7 @@ fn joint_states_are_shaped_like_ros_with_urdf_names_and_exactly_dof_entries() {
             topic @ ("/joint_states" | "/joint_commands") => {
                 let schema = m.channel.schema.as_ref().unwrap();
                 assert_eq!(schema.name, "sensor_msgs/msg/JointState");
-                let stamp = &v["header"]["stamp"];
-                let ns = stamp["sec"].as_u64().unwrap() * 1_000_000_000
-                    + stamp["nsec"].as_u64().unwrap();
-                assert_eq!(ns, m.log_time);
+                assert_eq!(stamp_ns(&v["header"]["stamp"]), m.log_time);
                 let got: Vec<String> = serde_json::from_value(v["name"].clone()).unwrap();
                 assert_eq!(got, names);
                 assert_eq!(v["position"].as_array().unwrap().len(), 7);
@@ -161,17 +171,11 @@ fn joint_states_are_shaped_like_ros_with_urdf_names_and_exactly_dof_entries() {
 
 #[test]
 fn log_times_are_on_the_unix_epoch_and_transforms_are_stamped_with_them() {
-    let dir = std::env::temp_dir().join(format!("selfmotion-rec-epoch-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("epoch.mcap");
     let before = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_nanos() as u64;
-    let mut recorder = Recorder::start(&path, &Chain::iiwa7(), 1 << 14, 1).unwrap();
-    run(&mut recorder, 300);
-    recorder.finish().unwrap();
-    let bytes = std::fs::read(&path).unwrap();
+    let (dir, path, bytes) = recorded("epoch", 300, 1);
     let header = mcap::read::LinearReader::new(&bytes)
         .unwrap()
         .next()
@@ -198,11 +202,9 @@ fn log_times_are_on_the_unix_epoch_and_transforms_are_stamped_with_them() {
     {
         if m.channel.topic == "/tf" {
             let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            let stamp = &v["transforms"][0]["timestamp"];
-            let ns =
-                stamp["sec"].as_u64().unwrap() * 1_000_000_000 + stamp["nsec"].as_u64().unwrap();
             assert_eq!(
-                ns, m.log_time,
+                stamp_ns(&v["transforms"][0]["timestamp"]),
+                m.log_time,
                 "a transform is stamped with its message's log time"
             );
         }

@@ -223,7 +223,7 @@ def calibrate(
         seed_dir = root / f"seed_{k:02d}"
         summary_path = seed_dir / "summary.json"
         # A fresh copy per seed: simulate_study records the seed in the design it saves.
-        d = replace(design, scenario=design.scenario)
+        d = replace(design)
         if resume and summary_path.exists():
             saved = json.loads(summary_path.read_text())
             if saved.get("design") == _design_key(d):

@@ -165,6 +165,13 @@ class ParticipantModel:
             acceptance_bias=float(rng.normal(0.0, 0.35)),
         )
 
+    @property
+    def selection_time(self) -> float:
+        """How long pointing the laser at button R1 takes, s: Fitts' law ``a + b·log2(D/W + 1)``
+        for a 3 cm button 12 cm away."""
+        a, b = self.fitts
+        return a + b * math.log2(0.12 / 0.03 + 1.0)
+
     def learned(self, experience: int) -> ParticipantModel:
         """The participant after ``experience`` earlier trials of the same condition: faster and
         steadier along the path (a power law of practice); perception and motor noise do not
@@ -216,8 +223,8 @@ class Tremor:
         self.wander = np.zeros(3)  # Hz
         self.rng = rng
 
-    def step(self, t: float, dt: float) -> Vec:
-        """Displacement after a step of ``dt`` (``t`` is the time it is for), m."""
+    def step(self, dt: float) -> Vec:
+        """Displacement after a step of ``dt``, m."""
         tau, sd = 0.5, 0.5
         self.wander += -self.wander * dt / tau + sd * math.sqrt(2.0 * dt / tau) * self.rng.normal(size=3)
         self.phase = self.phase + (self.omega + 2.0 * math.pi * self.wander) * dt
@@ -457,14 +464,12 @@ def run_trial(
             # Let go of the right trigger, press the left one and point the laser at R1.
             if t - phase_since > model.delay * 0.5:
                 phase, phase_since = "select", t
-                a, b = model.fitts
-                selection_done = t + a + b * math.log2(0.12 / 0.03 + 1.0)
+                selection_done = t + model.selection_time
                 outcome.selections += 1
         elif phase == "select":
             if t >= selection_done:
                 if rng.random() < model.selection_miss:
-                    a, b = model.fitts
-                    selection_done = t + model.delay + a + b * math.log2(0.12 / 0.03 + 1.0)
+                    selection_done = t + model.delay + model.selection_time
                     outcome.selections += 1
                 else:
                     phase, phase_since = "adjust", t
@@ -578,10 +583,10 @@ def run_trial(
         drift_velocity += -drift_velocity * dt / 2.0 + model.drift * math.sqrt(2.0 * dt / 2.0) * rng.normal(size=3)
         if trigger > 0.5:
             drift += drift_velocity * dt
-        shown = hand.at(t) + drift + tremor_r.step(t, dt)
+        shown = hand.at(t) + drift + tremor_r.step(dt)
         right = _native.Hand(position=shown, orientation=_rotation_quaternion(rotation), trigger=trigger)
         left = _native.Hand(
-            position=left_hand + tremor_l.step(t, dt),
+            position=left_hand + tremor_l.step(dt),
             orientation=_twist_quaternion(twist_angle),
             trigger=left_trigger,
         )

@@ -421,7 +421,7 @@ impl Writer {
         })
         .map_err(mcap_err)?;
         let mut channels = [0u16; CHANNELS];
-        for (i, (topic, schema_name, schema)) in schemas().into_iter().enumerate() {
+        for (i, (topic, schema_name, schema)) in channel_schemas().into_iter().enumerate() {
             let schema_id = mcap
                 .add_schema(schema_name, "jsonschema", schema.as_bytes())
                 .map_err(mcap_err)?;
@@ -457,6 +457,12 @@ impl Writer {
     /// Log time of session time `t`: the recording's start on the wall clock plus `t`, ns.
     fn log_time(&self, t: f64) -> u64 {
         self.start_unix_ns + nanos(t)
+    }
+
+    /// The `{sec, nsec}` stamp of session time `t`: its log time, split exactly.
+    fn stamp(&self, t: f64) -> serde_json::Value {
+        let ns = self.log_time(t);
+        json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
     }
 
     fn write(
@@ -548,11 +554,7 @@ impl Writer {
     /// entries, named as in the URDF.
     fn joint_states(&self, s: &RobotStateMsg) -> (serde_json::Value, serde_json::Value) {
         let n = (s.dof as usize).min(self.joint_names.len()).min(s.q.len());
-        let ns = self.log_time(s.t);
-        let header = json!({
-            "stamp": { "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 },
-            "frame_id": "",
-        });
+        let header = json!({ "stamp": self.stamp(s.t), "frame_id": "" });
         let names = &self.joint_names[..n];
         let measured_effort = s.torque[..n].iter().any(|&t| t != 0.0);
         let effort: &[f64] = if measured_effort { &s.torque[..n] } else { &[] };
@@ -580,9 +582,7 @@ impl Writer {
         if self.chain.link_frames(&s.q[..n], &mut self.frames).is_err() {
             return json!({ "transforms": [] });
         }
-        // The stamp is the message's own log time, split exactly (integer nanoseconds).
-        let ns = self.log_time(s.t);
-        let stamp = json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 });
+        let stamp = self.stamp(s.t);
         let mut parent_name = self.chain.base_link().to_owned();
         let mut parent = IsometryMatrix3::identity();
         let mut list = Vec::with_capacity(self.frames.len());
@@ -612,12 +612,7 @@ impl Writer {
 }
 
 /// `(topic, schema name, JSON schema)` of every channel a recording has.
-pub fn channel_schemas() -> Vec<(&'static str, &'static str, String)> {
-    schemas().into_iter().collect()
-}
-
-/// `(topic, schema name, JSON schema)` of every channel.
-pub(crate) fn schemas() -> [(&'static str, &'static str, String); CHANNELS] {
+pub fn channel_schemas() -> [(&'static str, &'static str, String); CHANNELS] {
     let number = json!({ "type": "number" });
     let integer = json!({ "type": "integer" });
     let numbers = json!({ "type": "array", "items": { "type": "number" } });
