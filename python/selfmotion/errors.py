@@ -22,6 +22,7 @@ __all__ = [
     "LogFileError",
     "MetricsError",
     "StudyError",
+    "ExportError",
 ]
 
 
@@ -75,3 +76,7 @@ class MetricsError(SelfmotionError, ValueError):
 
 class StudyError(SelfmotionError):
     """A study directory, design or answers file is inconsistent."""
+
+
+class ExportError(SelfmotionError, ValueError):
+    """Recordings cannot be exported as asked (no states, mixed robots, a non-empty output, …)."""

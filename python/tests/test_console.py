@@ -68,6 +68,25 @@ def settled(client: selfmotion.Client, target: np.ndarray, tol: float = 2e-3, ti
     return wait_for(close_enough, timeout)
 
 
+def stopped(client: selfmotion.Client, tol: float = 2e-4, timeout: float = 10.0) -> np.ndarray:
+    """The flange position once two readings 0.1 s apart differ by less than `tol`."""
+    last = [flange(client)]
+
+    def still() -> np.ndarray | None:
+        time.sleep(0.1)
+        p = flange(client)
+        moved = float(np.linalg.norm(p - last[0]))
+        last[0] = p
+        return p if moved < tol else None
+
+    return wait_for(still, timeout)
+
+
+def _shown_near(page: Page, target: np.ndarray, tol: float) -> np.ndarray | None:
+    shown = np.asarray(page.evaluate("() => window.selfmotionConsole.connection.state.flange.position"))
+    return shown if np.linalg.norm(shown - target) < tol else None
+
+
 # --- desktop mode -------------------------------------------------------------------------------
 
 
@@ -85,9 +104,13 @@ def test_desktop_clutch_and_move_10_cm(tmp_path: Path, browser: Browser) -> None
         np.testing.assert_allclose(p1 - p0, [0, 0, 0.10], atol=2e-3)
         page.keyboard.up("Space")
         wait_for(lambda: client.state().mode == "hold")
+        # Held: the arm comes to rest where the tracking left it (the first reading within 2 mm
+        # of the target may still be moving).
+        rest = stopped(client)
+        np.testing.assert_allclose(rest - p0, [0, 0, 0.10], atol=3e-3)
         # The page shows what the server says, and measures the round trip.
-        shown = page.evaluate("() => window.selfmotionConsole.connection.state.flange.position")
-        np.testing.assert_allclose(shown, p1, atol=3e-3)
+        shown = wait_for(lambda: _shown_near(page, rest, 1e-3))
+        np.testing.assert_allclose(shown, rest, atol=1e-3)
         latency = page.evaluate("() => window.selfmotionConsole.connection.latency")
         assert latency is not None and 0 < latency < 1000
         assert page.locator("#latency").inner_text().endswith("ms")

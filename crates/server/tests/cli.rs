@@ -52,7 +52,6 @@ fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
     assert!((0.6..=0.9).contains(&f));
     assert_eq!(c[1]["completed"], true);
     assert!(c[1]["completion_time"].as_f64().unwrap() > 0.0);
-    let rec = &summary["recording"];
     assert_eq!(
         c.len(),
         5,
@@ -68,16 +67,32 @@ fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
     assert!(alone["slowed_time"].as_f64().unwrap() > 0.0);
     let clearance = |c: &serde_json::Value| c["min_obstacle_clearance"].as_f64().unwrap();
     assert!(clearance(alone) >= 0.009 && clearance(avoiding) > clearance(alone));
-    let cycles: u64 = c.iter().map(|c| c["cycles"].as_u64().unwrap()).sum();
-    assert_eq!(rec["state"].as_u64().unwrap(), cycles);
-    assert_eq!(rec["dropped"].as_u64().unwrap(), 0);
-    let bytes = std::fs::read(&mcap).unwrap();
-    let states = mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .filter(|m| m.as_ref().unwrap().channel.topic == "/state")
-        .count();
-    assert_eq!(states as u64, cycles);
-    // The recording holds the table scenario's obstacles and every state's clearance.
+    // Each condition has a file of its own, named after it, holding exactly its states.
+    for (i, condition) in c.iter().enumerate() {
+        let name = condition["condition"].as_str().unwrap();
+        let file = dir.join(format!("demo-{}-{name}.mcap", i + 1));
+        let rec = &condition["recording"];
+        assert_eq!(rec["path"].as_str().unwrap(), file.to_str().unwrap());
+        assert_eq!(rec["state"], condition["cycles"]);
+        assert_eq!(rec["dropped"].as_u64().unwrap(), 0);
+        let bytes = std::fs::read(&file).unwrap();
+        let states = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .filter(|m| m.as_ref().unwrap().channel.topic == "/state")
+            .count();
+        assert_eq!(Some(states as u64), condition["cycles"].as_u64());
+        let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+        let session = summary
+            .metadata_indexes
+            .iter()
+            .find(|m| m.name == "selfmotion.session")
+            .expect("session metadata");
+        let meta = mcap::read::metadata(&bytes, session).unwrap();
+        assert_eq!(meta.metadata["condition"], name);
+    }
+    assert!(!mcap.exists(), "no file for all conditions together");
+    // The table recordings hold the table scenario's obstacles and every state's clearance.
+    let bytes = std::fs::read(dir.join("demo-4-table_end_effector_only.mcap")).unwrap();
     let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
     let session = summary
         .metadata_indexes

@@ -139,3 +139,82 @@ fn a_cycle_near_obstacles_through_a_contact_and_the_escape_does_not_allocate() {
     assert!(contact, "the start pose is in contact");
     assert_eq!(after - before, 0, "{} allocations", after - before);
 }
+
+#[cfg(feature = "live")]
+#[test]
+fn cycles_feeding_a_recording_and_a_live_view_with_a_viewer_do_not_allocate() {
+    use selfmotion_server::record::{LiveSetup, LiveView, Recorder, Scene};
+    use selfmotion_server::{CycleStats, Pacer};
+    let chain = Chain::iiwa7();
+    let dir = std::env::temp_dir().join(format!("selfmotion-noalloc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut recorder = Some(Recorder::start(&dir.join("r.mcap"), &chain, 1 << 14, 10).unwrap());
+    let scene = Scene::new(&[], Some(0.0));
+    let mut live =
+        Some(LiveView::start("127.0.0.1:0", &chain, &LiveSetup::new(1 << 14, 10, scene)).unwrap());
+    // A viewer subscribed to /state, so the live thread encodes and sends.
+    let port = live.as_ref().unwrap().port();
+    let mut request = tungstenite::client::IntoClientRequest::into_client_request(format!(
+        "ws://127.0.0.1:{port}"
+    ))
+    .unwrap();
+    request
+        .headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tungstenite::connect(request).unwrap();
+    let state_id = loop {
+        if let tungstenite::Message::Text(text) = ws.read().unwrap() {
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            if let Some(c) = v["channels"]
+                .as_array()
+                .and_then(|cs| cs.iter().find(|c| c["topic"] == "/state"))
+            {
+                break c["id"].as_u64().unwrap();
+            }
+        }
+    };
+    let subscribe = serde_json::json!({
+        "op": "subscribe", "subscriptions": [{ "id": 1, "channelId": state_id }],
+    });
+    ws.send(tungstenite::Message::text(subscribe.to_string()))
+        .unwrap();
+    let mut cycle = selfmotion_server::Cycle::new(
+        Teleop::new(chain.clone(), TeleopConfig::default()).unwrap(),
+        Box::new(selfmotion_server::robot::KinematicBackend::new(&chain, &Q0)),
+    );
+    let mut pacer = Pacer::new(DT, 5);
+    let mut inputs = Vec::with_capacity(1);
+    let mut now = 0.0;
+    let before = allocations();
+    for seq in 1..2000u64 {
+        now += DT;
+        let a = input(
+            seq,
+            right_hand([0.3 + seq as f64 * 1e-5, 0.0, 1.0], 1.0),
+            Hand::ABSENT,
+            None,
+        );
+        inputs.clear();
+        inputs.push(selfmotion_server::wire::OperatorInputMsg::from_input(&a, 1));
+        let tick = pacer.tick(now);
+        cycle.run(
+            &inputs,
+            tick,
+            CycleStats::default(),
+            &mut (&mut recorder, &mut live),
+        );
+    }
+    let after = allocations();
+    assert_eq!(after - before, 0, "{} allocations", after - before);
+    // The viewer got states, the file has them all.
+    let mut binary = 0;
+    while binary < 10 {
+        if let tungstenite::Message::Binary(_) = ws.read().unwrap() {
+            binary += 1;
+        }
+    }
+    live.take().unwrap().finish().unwrap();
+    let summary = recorder.take().unwrap().finish().unwrap();
+    assert_eq!(summary.state, 1999);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -5,7 +5,7 @@ use std::path::Path;
 use selfmotion_kinematics::Chain;
 
 use crate::config::{BackendKind, ServerConfig};
-use crate::record::{Recorder, RecorderError};
+use crate::record::{Recorder, RecorderError, RecordingSetup, Scene};
 use crate::robot::{Backend, BackendError, KinematicBackend, RapierBackend};
 
 /// The configured simulated backend at `q0` (`None` for `external`, which needs the server's
@@ -86,24 +86,46 @@ pub fn recording_metadata(
     metadata
 }
 
+/// The scene a recording of `config` draws: its obstacles, its floor, and `scenarios`' paths,
+/// spheres and obstacles.
+pub fn recording_scene(
+    config: &ServerConfig,
+    chain: &Chain,
+    scenarios: &[&crate::study::scenario::Scenario],
+) -> Scene {
+    let clearance = &config.teleop.clearance;
+    let mut scene = Scene::new(
+        &config.obstacles,
+        clearance.floor.then_some(clearance.floor_height),
+    );
+    for s in scenarios {
+        scene = scene.with_scenario(s, chain);
+    }
+    scene
+}
+
+/// How `config` records, with `scenarios` in the scene and the metadata (see
+/// [`recording_metadata`]).
+pub fn recording_setup(
+    config: &ServerConfig,
+    chain: &Chain,
+    scenarios: &[&crate::study::scenario::Scenario],
+) -> RecordingSetup {
+    RecordingSetup::new(config.recording.ring_capacity, config.recording.tf_every)
+        .metadata(recording_metadata(config, scenarios))
+        .scene(recording_scene(config, chain, scenarios))
+}
+
 /// As [`start_recorder`], with more obstacles recorded (a scenario's, under
-/// `obstacles.<scenario>`): the session metadata holds the configuration's obstacles as JSON
-/// under `obstacles`.
+/// `obstacles.<scenario>`, and drawn on `/scene` with its path): the session metadata holds the
+/// configuration's obstacles as JSON under `obstacles`.
 pub fn start_recorder_with(
     config: &ServerConfig,
     path: Option<&Path>,
     chain: &Chain,
     scenarios: &[&crate::study::scenario::Scenario],
 ) -> Result<Option<Recorder>, RecorderError> {
-    let metadata = recording_metadata(config, scenarios);
-    path.map(|p| {
-        Recorder::start_with_metadata(
-            p,
-            chain,
-            config.recording.ring_capacity,
-            config.recording.tf_every,
-            &metadata,
-        )
-    })
-    .transpose()
+    let setup = recording_setup(config, chain, scenarios);
+    path.map(|p| Recorder::start_with(p, chain, &setup))
+        .transpose()
 }

@@ -9,13 +9,13 @@ use std::path::Path;
 use serde::Serialize;
 use thiserror::Error;
 
-use super::build::{simulated_backend, start_recorder_with};
+use super::build::{recording_setup, simulated_backend};
 use crate::config::ServerConfig;
 use crate::core::clearance::Body;
 use crate::core::config::ConfigError;
 use crate::core::status::StatusCode;
 use crate::cycle::{Cycle, CycleReport, CycleSink};
-use crate::record::{Offline, RecorderError, RecordingSummary};
+use crate::record::{Offline, Recorder, RecorderError, RecordingSummary};
 use crate::robot::BackendError;
 use crate::study::metrics::{MetricsError, trajectory_accuracy};
 use crate::study::scenario::Scenario;
@@ -76,6 +76,8 @@ pub struct ConditionSummary {
     pub slowed_time: f64,
     /// Whether the simulated arm touched anything.
     pub contact: bool,
+    /// Its recording, when one was written.
+    pub recording: Option<RecordingSummary>,
 }
 
 /// The whole demo.
@@ -87,12 +89,22 @@ pub struct DemoSummary {
     pub backend: String,
     /// Every condition, in the order run.
     pub conditions: Vec<ConditionSummary>,
-    /// The recording, when one was written.
-    pub recording: Option<RecordingSummary>,
 }
 
-/// Runs the demo; with `record`, every condition goes into one MCAP file (each follows the
-/// previous one in time).
+/// The file condition `index` (1-based) called `name` is recorded to, for `--record PATH`:
+/// `PATH` with `-<index>-<name>` before its extension (`demo.mcap` → `demo-1-end_effector_only.mcap`).
+pub fn condition_path(record: &Path, index: usize, name: &str) -> std::path::PathBuf {
+    let stem = record
+        .file_stem()
+        .map_or_else(|| "demo".into(), |s| s.to_string_lossy().into_owned());
+    let ext = record
+        .extension()
+        .map_or_else(|| "mcap".into(), |s| s.to_string_lossy().into_owned());
+    record.with_file_name(format!("{stem}-{index}-{name}.{ext}"))
+}
+
+/// Runs the demo; with `record`, each condition goes into a file of its own
+/// ([`condition_path`]), with its scenario on `/scene` and a `/log` note naming it.
 pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSummary, DemoError> {
     let chain = config.chain()?;
     let thesis_scenario = Scenario::thesis();
@@ -110,11 +122,10 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
     with_posture.posture.enabled = true;
     let mut with_avoidance = thesis.clone();
     with_avoidance.clearance.avoidance = true;
-    let mut recorder = start_recorder_with(config, record, &chain, &[&table_scenario])?;
     let script = OperatorScript::default();
     let mut conditions = Vec::new();
     let mut cycle: Option<Cycle> = None;
-    for (name, scenario, strategy, core) in [
+    for (index, (name, scenario, strategy, core)) in [
         (
             "end_effector_only",
             &thesis_scenario,
@@ -145,7 +156,10 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
             Strategy::EndEffectorOnly,
             &with_avoidance,
         ),
-    ] {
+    ]
+    .into_iter()
+    .enumerate()
+    {
         // The scenario's obstacles join the configuration's, for the core and the simulated arm.
         let mut scene = config.clone();
         scene.obstacles.extend(scenario.obstacles.iter().cloned());
@@ -166,6 +180,20 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
             None => cycle.insert(Cycle::new(teleop, arm)),
         };
         let mut watch = Watch::new(dt);
+        let mut recorder = match record {
+            Some(path) => {
+                let mut setup = recording_setup(config, &chain, &[scenario])
+                    .session_time(cycle.cycles() as f64 * dt)
+                    .note(format!("demo condition {}: {}", index + 1, title(name)));
+                setup.metadata.insert("condition".into(), name.into());
+                setup
+                    .metadata
+                    .insert("scenario".into(), scenario.name.clone());
+                let file = condition_path(path, index + 1, name);
+                Some(Recorder::start_with(&file, &chain, &setup)?)
+            }
+            None => None,
+        };
         // Offline and faster than real time: a recording waits for the writer rather than drop.
         let recording = recorder.as_mut().map(|r| Offline::new(r, 1));
         let result = run_trial(
@@ -179,6 +207,10 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
         if let Some(e) = watch.failure {
             return Err(e.into());
         }
+        let recording = match recorder {
+            Some(r) => Some(r.finish()?),
+            None => None,
+        };
         let ta = trajectory_accuracy(&result.path, &start, &end, 30, 0.005)?;
         conditions.push(ConditionSummary {
             condition: name.into(),
@@ -199,17 +231,13 @@ pub fn run_demo(config: &ServerConfig, record: Option<&Path>) -> Result<DemoSumm
                 .then_some(watch.min_clearance),
             slowed_time: watch.slowed_time,
             contact: watch.contact,
+            recording,
         });
     }
-    let recording = match recorder {
-        Some(r) => Some(r.finish()?),
-        None => None,
-    };
     Ok(DemoSummary {
         scenario: thesis_scenario.name,
         backend: config.backend.as_str().into(),
         conditions,
-        recording,
     })
 }
 
@@ -221,16 +249,7 @@ impl std::fmt::Display for DemoSummary {
             self.scenario, self.backend
         )?;
         for c in &self.conditions {
-            let title = match c.condition.as_str() {
-                "end_effector_only" => "condition 1 — end-effector control only",
-                "null_space_adjustment" => "condition 2 — with null-space adjustment (group 1)",
-                "end_effector_with_posture" => {
-                    "beyond the thesis — end-effector control with the automatic posture task"
-                }
-                "table_end_effector_only" => "with a table and a shelf — end-effector control only",
-                _ => "with a table and a shelf — end-effector control with obstacle avoidance",
-            };
-            writeln!(f, "\n{title}")?;
+            writeln!(f, "\n{}", title(&c.condition))?;
             writeln!(
                 f,
                 "  {:<26} {}",
@@ -278,10 +297,23 @@ impl std::fmt::Display for DemoSummary {
                 )?;
             }
         }
-        if let Some(r) = &self.recording {
+        for r in self.conditions.iter().filter_map(|c| c.recording.as_ref()) {
             writeln!(f, "\n{r}")?;
         }
         Ok(())
+    }
+}
+
+/// How the demo names a condition.
+fn title(condition: &str) -> &'static str {
+    match condition {
+        "end_effector_only" => "condition 1 — end-effector control only",
+        "null_space_adjustment" => "condition 2 — with null-space adjustment (group 1)",
+        "end_effector_with_posture" => {
+            "beyond the thesis — end-effector control with the automatic posture task"
+        }
+        "table_end_effector_only" => "with a table and a shelf — end-effector control only",
+        _ => "with a table and a shelf — end-effector control with obstacle avoidance",
     }
 }
 

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 use selfmotion_kinematics::Chain;
 use thiserror::Error;
 
-use super::build::{recording_metadata, simulated_backend};
+use super::build::{recording_setup, simulated_backend};
 use crate::config::ServerConfig;
 use crate::core::config::ConfigError;
 use crate::core::input::{Hand, OperatorInput};
@@ -150,16 +150,10 @@ impl SessionBuilder {
         let teleop = self.config.teleop(&chain, &self.config.teleop)?;
         let backend =
             simulated_backend(&self.config, &chain, &q0)?.ok_or(SessionError::ExternalBackend)?;
-        let mut metadata = recording_metadata(&self.config, &[]);
-        metadata.extend(self.metadata);
+        let mut setup = recording_setup(&self.config, &chain, &[]);
+        setup.metadata.extend(self.metadata);
         let recorder = match &self.record {
-            Some(path) => Some(Recorder::start_with_metadata(
-                path,
-                &chain,
-                self.config.recording.ring_capacity,
-                self.config.recording.tf_every,
-                &metadata,
-            )?),
+            Some(path) => Some(Recorder::start_with(path, &chain, &setup)?),
             None => None,
         };
         let dt = self.config.period();

@@ -26,11 +26,12 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// Every mode, in wire-number order.
+    pub const ALL: [Mode; 3] = [Mode::Hold, Mode::EndEffector, Mode::NullSpace];
+
     /// The mode with wire number `code` (as in the state message), if there is one.
     pub fn from_code(code: u32) -> Option<Mode> {
-        [Mode::Hold, Mode::EndEffector, Mode::NullSpace]
-            .into_iter()
-            .find(|m| *m as u32 == code)
+        Mode::ALL.into_iter().find(|m| *m as u32 == code)
     }
 
     /// `"hold"`, `"end_effector"` or `"null_space"`.

@@ -5,14 +5,21 @@
 //! drops, and counts, the record); [`Offline`] wraps one for runs faster than real time (the
 //! demo, sessions), which wait for room instead and may keep only every n-th cycle.
 
+pub mod encode;
+#[cfg(feature = "live")]
+pub mod live;
+pub mod messages;
 pub mod reader;
 pub(crate) mod ring;
 pub mod writer;
 
+pub use encode::{CHANNELS, Channel, Scene, ScenePath};
+#[cfg(feature = "live")]
+pub use live::{LiveError, LiveSetup, LiveSummary, LiveView};
 pub use reader::{ChannelTable, Log, LogError, read_log};
 pub use writer::{
     FLUSH_INTERVAL, Failure, LIBRARY, RECORDING_METADATA, Record, Recorder, RecorderError,
-    RecordingSummary, SESSION_METADATA, channel_schemas,
+    RecordingSetup, RecordingSummary, SESSION_METADATA, channel_schemas,
 };
 
 use crate::cycle::{CycleReport, CycleSink};

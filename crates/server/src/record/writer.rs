@@ -29,15 +29,16 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use mcap::write::NoSeek;
-use nalgebra::{IsometryMatrix3, UnitQuaternion};
-use serde_json::json;
 use thiserror::Error;
 
-use selfmotion_kinematics::{Chain, LinkFrames};
+use selfmotion_kinematics::Chain;
 
+use super::encode::{CHANNELS, Channel, Encoder, Scene};
+use super::messages::{
+    FOXGLOVE_FRAME_TRANSFORMS, FOXGLOVE_LOG, FOXGLOVE_SCENE_UPDATE, FeedbackRecord, InputRecord,
+    JointState, RobotDescription, StateRecord, schema_for,
+};
 use super::ring::{Consumer, Producer, ring};
-use crate::core::status::StatusCode;
-use crate::core::switcher::Mode;
 use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
 
 /// How often the writer writes a chunk to disk at the latest (the most a crash loses).
@@ -146,6 +147,66 @@ impl std::fmt::Debug for Recorder {
     }
 }
 
+/// How to record: the ring, the `/tf` rate, the session metadata, the scene, a first note.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct RecordingSetup {
+    /// Records the ring between the loop and the writer holds.
+    pub capacity: usize,
+    /// `/tf` is written for every `tf_every`-th state (at least 1).
+    pub tf_every: u64,
+    /// Key/value pairs (participant, condition, trial, …) for the [`SESSION_METADATA`] record,
+    /// written when not empty.
+    pub metadata: BTreeMap<String, String>,
+    /// What `/scene` draws (obstacles, a scenario's path and spheres, the floor).
+    pub scene: Scene,
+    /// A `/log` message at the start (what this recording is: a demo condition, a trial).
+    pub note: Option<String>,
+    /// The session time when recording starts, s (a recording of a run already going: the
+    /// demo's later conditions). Its first messages are stamped with the wall clock now, and
+    /// `start_time_unix_ns` is the wall clock at session time 0.
+    pub session_time: f64,
+}
+
+impl RecordingSetup {
+    /// A ring of `capacity` records and `/tf` every `tf_every`-th state; no metadata, an empty
+    /// scene, no note.
+    pub fn new(capacity: usize, tf_every: u64) -> Self {
+        RecordingSetup {
+            capacity,
+            tf_every,
+            metadata: BTreeMap::new(),
+            scene: Scene::default(),
+            note: None,
+            session_time: 0.0,
+        }
+    }
+
+    /// Starting at session time `t`, s.
+    pub fn session_time(mut self, t: f64) -> Self {
+        self.session_time = if t.is_finite() { t.max(0.0) } else { 0.0 };
+        self
+    }
+
+    /// With the session metadata.
+    pub fn metadata(mut self, metadata: BTreeMap<String, String>) -> Self {
+        self.metadata = metadata;
+        self
+    }
+
+    /// With a scene.
+    pub fn scene(mut self, scene: Scene) -> Self {
+        self.scene = scene;
+        self
+    }
+
+    /// With a note at the start.
+    pub fn note(mut self, note: impl Into<String>) -> Self {
+        self.note = Some(note.into());
+        self
+    }
+}
+
 impl Recorder {
     /// Creates `path` and starts the writer thread with a ring of `capacity` records.
     /// `/tf` is written for every `tf_every`-th state.
@@ -155,7 +216,7 @@ impl Recorder {
         capacity: usize,
         tf_every: u64,
     ) -> Result<Self, RecorderError> {
-        Self::start_with_metadata(path, chain, capacity, tf_every, &BTreeMap::new())
+        Self::start_with(path, chain, &RecordingSetup::new(capacity, tf_every))
     }
 
     /// As [`Recorder::start`], and writes `metadata` (participant, condition, trial, …) as the
@@ -167,27 +228,22 @@ impl Recorder {
         tf_every: u64,
         metadata: &BTreeMap<String, String>,
     ) -> Result<Self, RecorderError> {
+        let setup = RecordingSetup::new(capacity, tf_every).metadata(metadata.clone());
+        Self::start_with(path, chain, &setup)
+    }
+
+    /// Creates `path` and starts the writer thread as `setup` says.
+    pub fn start_with(
+        path: &Path,
+        chain: &Chain,
+        setup: &RecordingSetup,
+    ) -> Result<Self, RecorderError> {
         let file = File::create(path).map_err(|source| RecorderError::Create {
             path: path.to_owned(),
             source,
         })?;
-        let mut writer = Writer::new(
-            BufWriter::new(file),
-            chain.clone(),
-            tf_every.max(1),
-            path.to_owned(),
-        )?;
-        if !metadata.is_empty() {
-            writer
-                .mcap
-                .write_metadata(&mcap::records::Metadata {
-                    name: SESSION_METADATA.into(),
-                    metadata: metadata.clone(),
-                })
-                .map_err(mcap_err)?;
-            writer.mcap.flush().map_err(mcap_err)?;
-        }
-        let (producer, mut consumer) = ring::<Record>(capacity);
+        let mut writer = Writer::new(BufWriter::new(file), chain, setup, path.to_owned())?;
+        let (producer, mut consumer) = ring::<Record>(setup.capacity);
         let failure = Arc::new(Failure::default());
         let shared = failure.clone();
         let thread = std::thread::Builder::new()
@@ -199,7 +255,7 @@ impl Recorder {
                 if let Err(e) = &written {
                     *shared.message.lock().unwrap_or_else(|p| p.into_inner()) = Some(format!(
                         "recording to {} failed: {e}",
-                        writer.summary.path.display()
+                        writer.sink.summary.path.display()
                     ));
                     shared.failed.store(true, Ordering::Release);
                     // Keep taking records so the loop never waits; they are lost (and counted).
@@ -326,32 +382,20 @@ impl std::io::Write for TailedFile {
     }
 }
 
-struct Writer {
+/// The MCAP side of the writer: the file, its channels, and what was written.
+struct Sink {
     mcap: mcap::Writer<NoSeek<TailedFile>>,
-    closing: Arc<AtomicBool>,
-    /// Wall clock at `t = 0`, ns since the Unix epoch.
-    start_unix_ns: u64,
-    chain: Chain,
-    frames: LinkFrames,
     channels: [u16; CHANNELS],
     sequence: [u32; CHANNELS],
-    /// The URDF names of the movable joints, base to tip.
-    joint_names: Vec<String>,
     summary: RecordingSummary,
-    tf_every: u64,
-    states: u64,
-    last_flush: Instant,
 }
 
-const INPUT: usize = 0;
-const STATE: usize = 1;
-const FEEDBACK: usize = 2;
-const TF: usize = 3;
-const DESCRIPTION: usize = 4;
-const JOINT_STATES: usize = 5;
-const JOINT_COMMANDS: usize = 6;
-/// Channels of a recording.
-const CHANNELS: usize = 7;
+struct Writer {
+    sink: Sink,
+    closing: Arc<AtomicBool>,
+    encoder: Encoder,
+    last_flush: Instant,
+}
 
 fn mcap_err(e: mcap::McapError) -> RecorderError {
     // The OS cause (ENOSPC, EIO, …) is in the source chain, not in mcap's own message.
@@ -365,15 +409,18 @@ fn mcap_err(e: mcap::McapError) -> RecorderError {
     RecorderError::Mcap(text)
 }
 
-fn nanos(t: f64) -> u64 {
-    (t.max(0.0) * 1e9).round() as u64
+/// The wall clock now, ns since the Unix epoch.
+pub(crate) fn unix_now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 impl Writer {
     fn new(
         out: BufWriter<File>,
-        chain: Chain,
-        tf_every: u64,
+        chain: &Chain,
+        setup: &RecordingSetup,
         path: PathBuf,
     ) -> Result<Self, RecorderError> {
         let closing = Arc::new(AtomicBool::new(false));
@@ -391,9 +438,8 @@ impl Writer {
                 closing: closing.clone(),
             }))
             .map_err(mcap_err)?;
-        let start_unix_ns = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as u64);
+        let t0 = setup.session_time;
+        let start_unix_ns = unix_now_ns().saturating_sub((t0 * 1e9).round() as u64);
         mcap.write_metadata(&mcap::records::Metadata {
             name: RECORDING_METADATA.into(),
             metadata: BTreeMap::from([
@@ -404,8 +450,8 @@ impl Writer {
         .map_err(mcap_err)?;
         let urdf = chain.urdf().as_bytes().to_vec();
         mcap.attach(&mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
+            log_time: start_unix_ns,
+            create_time: start_unix_ns,
             name: "robot_description.urdf".into(),
             media_type: "application/xml".into(),
             data: urdf.into(),
@@ -420,6 +466,13 @@ impl Writer {
             metadata: meta,
         })
         .map_err(mcap_err)?;
+        if !setup.metadata.is_empty() {
+            mcap.write_metadata(&mcap::records::Metadata {
+                name: SESSION_METADATA.into(),
+                metadata: setup.metadata.clone(),
+            })
+            .map_err(mcap_err)?;
+        }
         let mut channels = [0u16; CHANNELS];
         for (i, (topic, schema_name, schema)) in channel_schemas().into_iter().enumerate() {
             let schema_id = mcap
@@ -429,67 +482,30 @@ impl Writer {
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
                 .map_err(mcap_err)?;
         }
-        let joint_names = chain.joints().iter().map(|j| j.name.clone()).collect();
-        let mut writer = Writer {
+        let mut sink = Sink {
             mcap,
-            closing,
-            start_unix_ns,
-            frames: LinkFrames::new(&chain),
-            chain,
             channels,
             sequence: [0; CHANNELS],
-            joint_names,
             summary: RecordingSummary {
                 path,
                 ..Default::default()
             },
-            tf_every,
-            states: 0,
-            last_flush: Instant::now(),
         };
-        let urdf = json!({ "data": writer.chain.urdf() });
-        writer.write(DESCRIPTION, 0.0, &urdf)?;
-        // On disk at once: a crash in the first interval still leaves a readable file.
-        writer.mcap.flush().map_err(mcap_err)?;
-        Ok(writer)
-    }
-
-    /// Log time of session time `t`: the recording's start on the wall clock plus `t`, ns.
-    fn log_time(&self, t: f64) -> u64 {
-        self.start_unix_ns + nanos(t)
-    }
-
-    /// The `{sec, nsec}` stamp of session time `t`: its log time, split exactly.
-    fn stamp(&self, t: f64) -> serde_json::Value {
-        let ns = self.log_time(t);
-        json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
-    }
-
-    fn write(
-        &mut self,
-        channel: usize,
-        t: f64,
-        value: &serde_json::Value,
-    ) -> Result<(), RecorderError> {
-        let data = serde_json::to_vec(value).map_err(|e| RecorderError::Mcap(e.to_string()))?;
-        self.sequence[channel] += 1;
-        let header = mcap::records::MessageHeader {
-            channel_id: self.channels[channel],
-            sequence: self.sequence[channel],
-            log_time: self.log_time(t),
-            publish_time: self.log_time(t),
-        };
-        self.mcap
-            .write_to_known_channel(&header, &data)
-            .map_err(mcap_err)?;
-        match channel {
-            INPUT => self.summary.input += 1,
-            STATE => self.summary.state += 1,
-            FEEDBACK => self.summary.feedback += 1,
-            TF => self.summary.tf += 1,
-            _ => {}
+        let mut encoder = Encoder::new(chain, start_unix_ns, setup.tf_every);
+        let mut out = |c, log_time, data: &[u8]| sink.write(c, log_time, data);
+        encoder.description(t0, &mut out)?;
+        encoder.scene(t0, &setup.scene, &mut out)?;
+        if let Some(note) = &setup.note {
+            encoder.log(t0, 2, note, &mut out)?;
         }
-        Ok(())
+        // On disk at once: a crash in the first interval still leaves a readable file.
+        sink.mcap.flush().map_err(mcap_err)?;
+        Ok(Writer {
+            sink,
+            closing,
+            encoder,
+            last_flush: Instant::now(),
+        })
     }
 
     fn run(&mut self, consumer: &mut Consumer<Record>) -> Result<(), RecorderError> {
@@ -500,7 +516,7 @@ impl Writer {
                 self.handle(&record)?;
             }
             if self.last_flush.elapsed() >= FLUSH_INTERVAL {
-                self.mcap.flush().map_err(mcap_err)?;
+                self.sink.mcap.flush().map_err(mcap_err)?;
                 self.last_flush = Instant::now();
             }
             if idle {
@@ -517,292 +533,89 @@ impl Writer {
     }
 
     fn handle(&mut self, record: &Record) -> Result<(), RecorderError> {
-        match record {
-            Record::Input { t, msg } => {
-                let mut v =
-                    serde_json::to_value(msg).map_err(|e| RecorderError::Mcap(e.to_string()))?;
-                v["received"] = json!(t);
-                self.write(INPUT, *t, &v)
-            }
-            Record::State(s) => {
-                let mut v =
-                    serde_json::to_value(s).map_err(|e| RecorderError::Mcap(e.to_string()))?;
-                v["mode_name"] = json!(Mode::from_code(s.mode).map_or("unknown", Mode::as_str));
-                v["status_name"] =
-                    json!(StatusCode::from_code(s.status).map_or("unknown", StatusCode::as_str));
-                self.write(STATE, s.t, &v)?;
-                let (measured, commanded) = self.joint_states(s);
-                self.write(JOINT_STATES, s.t, &measured)?;
-                self.write(JOINT_COMMANDS, s.t, &commanded)?;
-                if self.states % self.tf_every == 0 {
-                    let tf = self.transforms(s);
-                    self.write(TF, s.t, &tf)?;
-                }
-                self.states += 1;
-                Ok(())
-            }
-            Record::Feedback(f) => {
-                let v = serde_json::to_value(f).map_err(|e| RecorderError::Mcap(e.to_string()))?;
-                self.write(FEEDBACK, f.t, &v)
-            }
-        }
-    }
-
-    /// `sensor_msgs/JointState`-shaped messages of a state: the measured joints (position,
-    /// velocity, and effort when the backend measures torques — an all-zero torque means it does
-    /// not, and the effort is left empty as ROS does) and the commanded positions; exactly `dof`
-    /// entries, named as in the URDF.
-    fn joint_states(&self, s: &RobotStateMsg) -> (serde_json::Value, serde_json::Value) {
-        let n = (s.dof as usize).min(self.joint_names.len()).min(s.q.len());
-        let header = json!({ "stamp": self.stamp(s.t), "frame_id": "" });
-        let names = &self.joint_names[..n];
-        let measured_effort = s.torque[..n].iter().any(|&t| t != 0.0);
-        let effort: &[f64] = if measured_effort { &s.torque[..n] } else { &[] };
-        let measured = json!({
-            "header": header,
-            "name": names,
-            "position": &s.q[..n],
-            "velocity": &s.qd[..n],
-            "effort": effort,
-        });
-        let empty: &[f64] = &[];
-        let commanded = json!({
-            "header": header,
-            "name": names,
-            "position": &s.q_cmd[..n],
-            "velocity": empty,
-            "effort": empty,
-        });
-        (measured, commanded)
-    }
-
-    /// `foxglove.FrameTransforms`: parent → child for every link, from FK of the measured joints.
-    fn transforms(&mut self, s: &RobotStateMsg) -> serde_json::Value {
-        let n = self.chain.dof();
-        if self.chain.link_frames(&s.q[..n], &mut self.frames).is_err() {
-            return json!({ "transforms": [] });
-        }
-        let stamp = self.stamp(s.t);
-        let mut parent_name = self.chain.base_link().to_owned();
-        let mut parent = IsometryMatrix3::identity();
-        let mut list = Vec::with_capacity(self.frames.len());
-        for (frame, name) in self.frames.as_slice().iter().zip(self.chain.link_names()) {
-            let local = parent.inverse() * frame;
-            let q = UnitQuaternion::from_rotation_matrix(&local.rotation);
-            let t = local.translation.vector;
-            list.push(json!({
-                "timestamp": stamp,
-                "parent_frame_id": parent_name,
-                "child_frame_id": name,
-                "translation": { "x": t.x, "y": t.y, "z": t.z },
-                "rotation": { "x": q.i, "y": q.j, "z": q.k, "w": q.w },
-            }));
-            parent = *frame;
-            parent_name = name.to_owned();
-        }
-        json!({ "transforms": list })
+        let sink = &mut self.sink;
+        self.encoder
+            .record(record, &mut |c, log_time, data: &[u8]| {
+                sink.write(c, log_time, data)
+            })
     }
 
     fn finish(&mut self, dropped: u64) -> Result<RecordingSummary, RecorderError> {
-        self.summary.dropped = dropped;
+        self.sink.summary.dropped = dropped;
         self.closing.store(true, Ordering::Release);
-        self.mcap.finish().map_err(mcap_err)?;
-        Ok(self.summary.clone())
+        self.sink.mcap.finish().map_err(mcap_err)?;
+        Ok(self.sink.summary.clone())
     }
 }
 
-/// `(topic, schema name, JSON schema)` of every channel a recording has.
+impl Sink {
+    fn write(&mut self, channel: Channel, log_time: u64, data: &[u8]) -> Result<(), RecorderError> {
+        let i = channel as usize;
+        self.sequence[i] += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[i],
+            sequence: self.sequence[i],
+            log_time,
+            publish_time: log_time,
+        };
+        self.mcap
+            .write_to_known_channel(&header, data)
+            .map_err(mcap_err)?;
+        match channel {
+            Channel::Input => self.summary.input += 1,
+            Channel::State => self.summary.state += 1,
+            Channel::Feedback => self.summary.feedback += 1,
+            Channel::Tf => self.summary.tf += 1,
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// `(topic, schema name, JSON schema)` of every channel a recording has, in [`Channel`] order:
+/// our own generated from the Rust types, Foxglove's as Foxglove publishes them.
 pub fn channel_schemas() -> [(&'static str, &'static str, String); CHANNELS] {
-    let number = json!({ "type": "number" });
-    let integer = json!({ "type": "integer" });
-    let numbers = json!({ "type": "array", "items": { "type": "number" } });
-    let integers = json!({ "type": "array", "items": { "type": "integer" } });
-    let object = |props: Vec<(&str, serde_json::Value)>| {
-        let map: serde_json::Map<String, serde_json::Value> =
-            props.into_iter().map(|(k, v)| (k.to_owned(), v)).collect();
-        json!({ "type": "object", "properties": map })
-    };
-    let hand = object(vec![
-        ("position", numbers.clone()),
-        ("orientation", numbers.clone()),
-        ("trigger", number.clone()),
-        ("grip", number.clone()),
-        ("buttons", integer.clone()),
-        ("tracked", integer.clone()),
-    ]);
-    let input = object(vec![
-        ("seq", integer.clone()),
-        ("timestamp", number.clone()),
-        ("client_id", integer.clone()),
-        ("right", hand.clone()),
-        ("left", hand),
-        ("group", integer.clone()),
-        ("flags", integer.clone()),
-        ("received", number.clone()),
-    ]);
-    let mut state_props = vec![];
-    for k in [
-        "cycle",
-        "input_seq",
-        "dof",
-        "mode",
-        "status",
-        "status_joint",
-        "has_target",
-        "collision",
-        "overruns",
-        "inputs_received",
-        "clients_seen",
-        "owner",
-        "has_owner",
-        "refused_inputs",
-        "flags",
-        "fault",
-        "has_robot_report",
-        "robot_session",
-        "robot_quality",
-        "robot_safety",
-        "robot_drives_active",
-        "has_redundancy",
-        "clearance_state",
-        "has_closest",
-    ] {
-        state_props.push((k, integer.clone()));
-    }
-    for k in ["status_pair", "closest_pair"] {
-        state_props.push((k, integers.clone()));
-    }
-    for k in [
-        "t",
-        "sigma_min",
-        "sigma_min_position",
-        "twist",
-        "direction",
-        "period_error",
-        "compute_time",
-        "robot_tracking",
-        "robot_redundancy",
-        "closest_distance",
-    ] {
-        state_props.push((k, number.clone()));
-    }
-    for k in [
-        "q",
-        "qd",
-        "q_cmd",
-        "flange_position",
-        "flange_orientation",
-        "target_position",
-        "target_orientation",
-        "torque",
-        "external_torque",
-        "closest_point_a",
-        "closest_point_b",
-    ] {
-        state_props.push((k, numbers.clone()));
-    }
-    let feedback = object(vec![
-        ("cycle", integer.clone()),
-        ("t", number.clone()),
-        ("dof", integer.clone()),
-        ("groups", integer.clone()),
-        ("normalized", numbers.clone()),
-        ("joint_state", integers.clone()),
-        ("color", integers.clone()),
-        ("hints", integers.clone()),
-        ("singular", integer.clone()),
-        ("haptic_hand", integer.clone()),
-        ("haptic_amplitude", number.clone()),
-        ("haptic_duration", number.clone()),
-        ("group_residuals", numbers),
-        ("clearance_state", integer.clone()),
-        ("clearance_color", integer.clone()),
-    ]);
-    let time = object(vec![("sec", integer.clone()), ("nsec", integer)]);
-    let vec3 = object(vec![
-        ("x", number.clone()),
-        ("y", number.clone()),
-        ("z", number.clone()),
-    ]);
-    let quat = object(vec![
-        ("x", number.clone()),
-        ("y", number.clone()),
-        ("z", number.clone()),
-        ("w", number),
-    ]);
-    let transform = object(vec![
-        ("timestamp", time),
-        ("parent_frame_id", json!({ "type": "string" })),
-        ("child_frame_id", json!({ "type": "string" })),
-        ("translation", vec3),
-        ("rotation", quat),
-    ]);
-    let tf = object(vec![(
-        "transforms",
-        json!({ "type": "array", "items": transform }),
-    )]);
     [
-        ("/input", "selfmotion.OperatorInput", input.to_string()),
+        (
+            "/input",
+            "selfmotion.OperatorInput",
+            schema_for::<InputRecord>(),
+        ),
         (
             "/state",
             "selfmotion.RobotState",
-            object(state_props).to_string(),
+            schema_for::<StateRecord>(),
         ),
-        ("/feedback", "selfmotion.Feedback", feedback.to_string()),
-        ("/tf", "foxglove.FrameTransforms", tf.to_string()),
+        (
+            "/feedback",
+            "selfmotion.Feedback",
+            schema_for::<FeedbackRecord>(),
+        ),
+        (
+            "/tf",
+            "foxglove.FrameTransforms",
+            FOXGLOVE_FRAME_TRANSFORMS.to_owned(),
+        ),
         (
             "/robot_description",
             "std_msgs/msg/String",
-            json!({
-                "type": "object",
-                "properties": { "data": { "type": "string", "description": "The robot's URDF (XML)" } },
-                "required": ["data"],
-            })
-            .to_string(),
+            schema_for::<RobotDescription<'static>>(),
         ),
         (
             "/joint_states",
             "sensor_msgs/msg/JointState",
-            joint_state_schema("measured joints: position rad, velocity rad/s, effort N·m (empty when not measured)"),
+            schema_for::<JointState<'static>>(),
         ),
         (
             "/joint_commands",
             "sensor_msgs/msg/JointState",
-            joint_state_schema("commanded joint positions, rad (velocity and effort empty)"),
+            schema_for::<JointState<'static>>(),
         ),
+        (
+            "/scene",
+            "foxglove.SceneUpdate",
+            FOXGLOVE_SCENE_UPDATE.to_owned(),
+        ),
+        ("/log", "foxglove.Log", FOXGLOVE_LOG.to_owned()),
     ]
-}
-
-/// JSON schema of a `sensor_msgs/msg/JointState`-shaped message.
-fn joint_state_schema(description: &str) -> String {
-    let numbers =
-        |d: &str| json!({ "type": "array", "items": { "type": "number" }, "description": d });
-    json!({
-        "type": "object",
-        "description": description,
-        "properties": {
-            "header": {
-                "type": "object",
-                "properties": {
-                    "stamp": {
-                        "type": "object",
-                        "properties": {
-                            "sec": { "type": "integer", "minimum": 0 },
-                            "nsec": { "type": "integer", "minimum": 0, "maximum": 999_999_999 },
-                        },
-                        "required": ["sec", "nsec"],
-                        "description": "time since the Unix epoch",
-                    },
-                    "frame_id": { "type": "string" },
-                },
-                "required": ["stamp", "frame_id"],
-            },
-            "name": { "type": "array", "items": { "type": "string" }, "description": "URDF joint names, base to tip" },
-            "position": numbers("rad, one per name"),
-            "velocity": numbers("rad/s, one per name or empty"),
-            "effort": numbers("N·m, one per name or empty"),
-        },
-        "required": ["header", "name", "position", "velocity", "effort"],
-    })
-    .to_string()
 }

@@ -9,6 +9,7 @@ use crate::core::input::{Hand, OperatorInput};
 /// One hand controller.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "record", derive(schemars::JsonSchema))]
 #[repr(C)]
 #[cfg_attr(feature = "ipc", type_name("selfmotion::Hand"))]
 pub struct HandMsg {
@@ -29,6 +30,7 @@ pub struct HandMsg {
 /// Operator input (service `selfmotion/input`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "record", derive(schemars::JsonSchema))]
 #[repr(C)]
 #[cfg_attr(feature = "ipc", type_name("selfmotion::OperatorInput"))]
 pub struct OperatorInputMsg {

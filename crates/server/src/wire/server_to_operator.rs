@@ -15,6 +15,7 @@ use crate::cycle::CycleStats;
 /// Robot state (service `selfmotion/state`), one per control cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "record", derive(schemars::JsonSchema))]
 #[repr(C)]
 #[cfg_attr(feature = "ipc", type_name("selfmotion::RobotState"))]
 pub struct RobotStateMsg {
@@ -118,6 +119,7 @@ pub struct RobotStateMsg {
 /// Operator feedback (service `selfmotion/feedback`), one per control cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "record", derive(schemars::JsonSchema))]
 #[repr(C)]
 #[cfg_attr(feature = "ipc", type_name("selfmotion::Feedback"))]
 pub struct FeedbackMsg {

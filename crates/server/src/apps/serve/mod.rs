@@ -2,8 +2,8 @@
 //!
 //! Per cycle, on absolute deadlines paced by a [`Pacer`] (a late cycle runs once, never a burst
 //! of catch-up cycles; a stall re-syncs): take the operator inputs that arrived (at most
-//! `loop.max_inputs_per_cycle`) and run one [`Cycle`] whose sinks are the iceoryx2 publishers
-//! and the recorder; a sample goes to the reporter thread for the 1 Hz status line and the
+//! `loop.max_inputs_per_cycle`) and run one [`Cycle`] whose sinks are the iceoryx2 publishers,
+//! the recorder and the Foxglove live view (both lock-free rings to threads of their own); a sample goes to the reporter thread for the 1 Hz status line and the
 //! events. The cycle itself does no I/O beyond shared memory and never waits on disk. Only
 //! SIGINT and SIGTERM stop the loop.
 
@@ -17,7 +17,7 @@ use thiserror::Error;
 
 use selfmotion_kinematics::Chain;
 
-use super::build::{simulated_backend, start_recorder};
+use super::build::{recording_scene, simulated_backend, start_recorder};
 use super::signals::ignore_stray_signals;
 use crate::config::ServerConfig;
 use crate::core::MeasuredState;
@@ -47,6 +47,39 @@ pub enum ServeError {
     /// Recording failed.
     #[error(transparent)]
     Recorder(#[from] RecorderError),
+    /// The live view could not start.
+    #[cfg(feature = "live")]
+    #[error(transparent)]
+    Live(#[from] crate::record::LiveError),
+}
+
+/// How to serve: the recording, the live view, a time limit.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[non_exhaustive]
+pub struct ServeOptions {
+    /// Record to this MCAP file.
+    pub record: Option<std::path::PathBuf>,
+    /// Serve the Foxglove WebSocket live view on `HOST:PORT` (port 0: any free port).
+    pub foxglove: Option<String>,
+    /// Stop after this long (tests, benches); `None` runs until SIGINT/SIGTERM.
+    pub max_duration: Option<Duration>,
+}
+
+impl ServeOptions {
+    /// Recording to `record`, if given, for at most `max_duration`, without a live view.
+    pub fn new(record: Option<&Path>, max_duration: Option<Duration>) -> Self {
+        ServeOptions {
+            record: record.map(Path::to_path_buf),
+            foxglove: None,
+            max_duration,
+        }
+    }
+
+    /// With the Foxglove live view on `addr` (`HOST:PORT`).
+    pub fn foxglove(mut self, addr: impl Into<String>) -> Self {
+        self.foxglove = Some(addr.into());
+        self
+    }
 }
 
 /// What the server reports when it stops.
@@ -68,6 +101,9 @@ pub struct ServeSummary {
     pub recording: Option<RecordingSummary>,
     /// Why the recording failed (file and cause), if it did; control went on without it.
     pub recording_error: Option<String>,
+    /// What the live view published, when it ran.
+    #[cfg(feature = "live")]
+    pub live: Option<crate::record::LiveSummary>,
 }
 
 /// Runs the server until SIGINT/SIGTERM (or `max_duration`, for tests and benches).
@@ -77,7 +113,22 @@ pub fn serve(
     max_duration: Option<Duration>,
     status_line: impl FnMut(&str) + Send + 'static,
 ) -> Result<ServeSummary, ServeError> {
+    serve_with(
+        config,
+        &ServeOptions::new(record, max_duration),
+        status_line,
+    )
+}
+
+/// Runs the server as `options` say until SIGINT/SIGTERM or `options.max_duration`.
+pub fn serve_with(
+    config: &ServerConfig,
+    options: &ServeOptions,
+    status_line: impl FnMut(&str) + Send + 'static,
+) -> Result<ServeSummary, ServeError> {
     let mut status_line = status_line;
+    let record = options.record.as_deref();
+    let max_duration = options.max_duration;
     let chain: Chain = config.chain()?;
     let q0 = config.q_start(&chain)?;
     let names = &config.services;
@@ -106,6 +157,28 @@ pub fn serve(
         config.period()
     };
     let mut recorder = start_recorder(config, record, &chain)?;
+    #[cfg(feature = "live")]
+    let mut live = match &options.foxglove {
+        Some(addr) => {
+            let setup = crate::record::LiveSetup::new(
+                config.recording.ring_capacity,
+                config.recording.tf_every,
+                recording_scene(config, &chain, &[]),
+            );
+            let view = crate::record::LiveView::start(addr, &chain, &setup)?;
+            status_line(&format!(
+                "Foxglove live view on ws://{}:{} (Foxglove: Open connection → Foxglove WebSocket)",
+                addr.rsplit_once(':').map_or(addr.as_str(), |(h, _)| h),
+                view.port()
+            ));
+            Some(view)
+        }
+        None => None,
+    };
+    #[cfg(not(feature = "live"))]
+    let mut live: Option<Recorder> = None;
+    #[cfg(not(feature = "live"))]
+    let _ = recording_scene;
     let mut cycle = Cycle::new(config.teleop(&chain, &config.teleop)?, backend);
     for line in configure_realtime(
         config.loop_.realtime_priority,
@@ -177,7 +250,12 @@ pub fn serve(
         stats.clients_seen = clients.len() as u32;
         stats.recording_failed = recorder.as_ref().is_some_and(Recorder::failed);
         summary.inputs += inputs.len() as u64;
-        let report = cycle.run(&inputs, tick, stats, &mut (&mut ports, &mut recorder));
+        let report = cycle.run(
+            &inputs,
+            tick,
+            stats,
+            &mut (&mut ports, (&mut recorder, &mut live)),
+        );
         let (mode, status) = (report.output.mode, report.output.status.code);
         let owner = cycle.owner();
         let fault = cycle.last().backend_error.clone();
@@ -213,6 +291,12 @@ pub fn serve(
     summary.cycles = cycle.cycles();
     summary.overruns = stats.overruns;
     summary.clients = clients.len();
+    #[cfg(feature = "live")]
+    if let Some(view) = live {
+        summary.live = view.finish().ok();
+    }
+    #[cfg(not(feature = "live"))]
+    drop(live);
     if let Some(r) = recorder {
         let failure = r.failure();
         match r.finish() {

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use selfmotion_server::apps::serve::ServeOptions;
 use selfmotion_server::config::BackendKind;
 
 use crate::common::{ConsoleArgs, backend, duration, load_config};
@@ -27,6 +28,12 @@ pub struct Args {
     /// Also run the operator console's gateway (page + WebSocket) on its own threads.
     #[arg(long)]
     console: bool,
+    /// Serve a live view for Foxglove (the Foxglove WebSocket protocol), the recording's channels.
+    #[arg(long)]
+    foxglove: bool,
+    /// Where the live view listens (implies --foxglove; default 127.0.0.1:8765, Foxglove's).
+    #[arg(long, value_name = "HOST:PORT")]
+    foxglove_bind: Option<String>,
     #[command(flatten)]
     console_args: ConsoleArgs,
 }
@@ -52,10 +59,16 @@ pub fn run(args: Args) -> Result<Outcome, String> {
     } else {
         None
     };
-    let summary = selfmotion_server::apps::serve::serve(&c, args.record.as_deref(), max, |line| {
-        println!("{line}")
-    })
-    .map_err(|e| e.to_string())?;
+    let mut options = ServeOptions::new(args.record.as_deref(), max);
+    if let Some(addr) = args
+        .foxglove_bind
+        .or_else(|| args.foxglove.then(|| "127.0.0.1:8765".to_owned()))
+    {
+        options = options.foxglove(addr);
+    }
+    let summary =
+        selfmotion_server::apps::serve::serve_with(&c, &options, |line| println!("{line}"))
+            .map_err(|e| e.to_string())?;
     println!(
         "stopped after {} cycles: {} overruns, {} late cycles, {} stalls, {} inputs from {} clients",
         summary.cycles,
@@ -67,6 +80,12 @@ pub fn run(args: Args) -> Result<Outcome, String> {
     );
     if let Some(r) = summary.recording {
         println!("{r}");
+    }
+    if let Some(l) = summary.live {
+        println!(
+            "live view: {} messages published, {} records dropped",
+            l.published, l.dropped
+        );
     }
     Ok(match summary.recording_error {
         Some(e) => {
