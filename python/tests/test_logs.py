@@ -20,7 +20,10 @@ def test_recording_round_trip(tmp_path: Path) -> None:
         for k in range(500):
             st = s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0 + 1e-4 * k), trigger=1.0))
     log = selfmotion.read_log(path)
-    assert set(log) == {"/input", "/state", "/feedback", "/tf", "/robot_description", "/joint_states", "/joint_commands"}
+    assert set(log) == {
+        "/input", "/state", "/feedback", "/tf", "/robot_description", "/joint_states", "/joint_commands", "/scene", "/log",
+    }
+    assert len(log["/scene"]) == 1 and len(log["/log"]) == 0  # the floor drawn; no note in a session
     state = log["/state"]
     assert len(state) == 500 and len(log["/input"]) == 500
     np.testing.assert_allclose(state["t"].to_numpy()[[0, -1]], [0.001, 0.5], atol=1e-9)

@@ -479,3 +479,71 @@ pub(crate) fn scene_update(scene: &Scene, stamp: Stamp, frame: &str) -> SceneUpd
         entities,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stamp() -> Stamp {
+        Stamp { sec: 1, nsec: 2 }
+    }
+
+    #[test]
+    fn a_scenario_is_drawn_as_its_line_and_two_labelled_spheres() {
+        let chain = Chain::iiwa7();
+        let scene = Scene::default().with_scenario(&Scenario::thesis(), &chain);
+        let update = scene_update(&scene, stamp(), "link_0");
+        assert_eq!(update.entities.len(), 1);
+        let path = &update.entities[0];
+        assert_eq!(path.id, "path");
+        assert_eq!(path.frame_id, "link_0");
+        let (start, end) = Scenario::thesis().path(&chain).unwrap();
+        let (start, end): ([f64; 3], [f64; 3]) = (start.into(), end.into());
+        assert_eq!(path.lines[0].points, vec![start.into(), end.into()]);
+        assert_eq!(path.spheres.len(), 2);
+        let d = 2.0 * Scenario::thesis().sphere_radius;
+        assert_eq!(path.spheres[1].size, [d; 3].into());
+        assert_eq!(path.spheres[1].pose.position, end.into());
+        assert_eq!(path.texts[0].text, "start");
+    }
+
+    #[test]
+    fn obstacles_keep_their_pose_and_a_capsule_gets_its_end_caps() {
+        let mut capsule = ObstacleConfig::cuboid("post", [0.0; 3], [0.5, 0.2, 0.3]);
+        capsule.shape = ObstacleShape::Capsule;
+        capsule.size = [0.0; 3];
+        capsule.radius = 0.05;
+        capsule.length = 0.4;
+        capsule.rpy_deg = [90.0, 0.0, 0.0];
+        let table = ObstacleConfig::cuboid("table", [0.8, 1.2, 0.04], [0.7, 0.0, 0.2]);
+        let scene = Scene::new(&[table, capsule], Some(-0.1));
+        let update = scene_update(&scene, stamp(), "link_0");
+        let ids: Vec<&str> = update.entities.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(ids, ["obstacle/table", "obstacle/post", "floor"]);
+        let table = &update.entities[0];
+        assert_eq!(table.cubes[0].size, [0.8, 1.2, 0.04].into());
+        assert_eq!(table.cubes[0].pose.orientation, Quaternion::IDENTITY);
+        let post = &update.entities[1];
+        assert_eq!(post.cylinders[0].size, [0.1, 0.1, 0.4].into());
+        // Rolled 90° about x: the axis (z) now points along −y, so the caps are 0.2 m either side.
+        let caps: Vec<[f64; 3]> = post
+            .spheres
+            .iter()
+            .map(|s| [s.pose.position.x, s.pose.position.y, s.pose.position.z])
+            .collect();
+        for (cap, y) in caps.iter().zip([0.4, 0.0]) {
+            assert!(
+                (cap[0] - 0.5).abs() < 1e-12 && (cap[1] - y).abs() < 1e-12,
+                "{cap:?}"
+            );
+            assert!((cap[2] - 0.3).abs() < 1e-12);
+        }
+        assert!((update.entities[2].cubes[0].pose.position.z + 0.105).abs() < 1e-12);
+    }
+
+    #[test]
+    fn stamps_split_nanoseconds_exactly() {
+        let s = Stamp::from_nanos(1_797_000_000_123_456_789);
+        assert_eq!((s.sec, s.nsec), (1_797_000_000, 123_456_789));
+    }
+}

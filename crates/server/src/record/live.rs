@@ -270,7 +270,9 @@ impl Feeder {
                 if consumer.producer_gone() {
                     return;
                 }
-                std::thread::sleep(Duration::from_millis(2));
+                // Nobody watching: wake up rarely (the ring holds seconds of records).
+                let watched = self.channels.iter().any(|c| c.has_sinks());
+                std::thread::sleep(Duration::from_millis(if watched { 2 } else { 20 }));
             }
         }
     }
