@@ -85,22 +85,33 @@ class Kinematics:
     def urdf(self) -> str:
         """The URDF text the chain was built from."""
     def fk(self, q: ArrayLike) -> FloatArray:
-        """(4, 4) homogeneous flange pose in the base frame."""
+        """(4, 4) homogeneous flange pose in the base frame.
+
+        Like every method taking ``q``: ``q`` is one configuration, shape ``(n,)``, or a batch,
+        shape ``(m, n)``, of any real dtype (converted to float64; booleans and complex numbers
+        raise TypeError, a wrong shape or a non-finite value ValueError). A batch gives the
+        results stacked along a first axis of length ``m`` (here ``(m, 4, 4)``), computed in
+        order."""
     def link_poses(self, q: ArrayLike) -> list[FloatArray]:
-        """(4, 4) pose of every link of the chain after the base, base frame."""
+        """(4, 4) pose of every link of the chain after the base, base frame (a batch: one
+        ``(m, 4, 4)`` array per link)."""
     def jacobian(self, q: ArrayLike) -> FloatArray:
-        """(6, n) geometric Jacobian at the flange, base frame, linear rows first."""
+        """(6, n) geometric Jacobian at the flange, base frame, linear rows first (a batch:
+        ``(m, 6, n)``)."""
     def position_jacobian(self, q: ArrayLike) -> FloatArray:
-        """(3, n) the linear rows of :meth:`jacobian`."""
+        """(3, n) the linear rows of :meth:`jacobian` (a batch: ``(m, 3, n)``)."""
     def singular_values(self, q: ArrayLike) -> FloatArray:
-        """(6,) singular values of the Jacobian, descending."""
+        """(6,) singular values of the Jacobian, descending (a batch: ``(m, 6)``)."""
     def nullspace(self, q: ArrayLike) -> FloatArray:
-        """(n, n−3) orthonormal basis of null(J_p) (at a position singularity, n−3 directions of the larger null space)."""
+        """(n, n−3) orthonormal basis of null(J_p) (at a position singularity, n−3 directions of
+        the larger null space; a batch: ``(m, n, n−3)``)."""
     def group_vectors(self, q: ArrayLike) -> FloatArray:
         """(n, n_groups) unit null-space directions that move each group (a zero column where a
-        group cannot move with the flange position held)."""
+        group cannot move with the flange position held). Their signs stay continuous from one
+        configuration to the next — along a batch as over successive calls (:meth:`reset`)."""
     def group_residuals(self, q: ArrayLike) -> FloatArray:
-        """(n_groups,) how much joints outside each group move with its vector, 0..1."""
+        """(n_groups,) how much joints outside each group move with its vector, 0..1 (a batch:
+        ``(m, n_groups)``)."""
     def reset(self) -> None:
         """Forgets the group vectors' signs (the next call uses the initial sign rule)."""
 

@@ -25,7 +25,8 @@ RECORDING_METADATA = "selfmotion.recording"
 
 class Log(dict[str, pd.DataFrame]):
     """Per channel (``"/input"``, ``"/state"``, ``"/feedback"``, ``"/tf"``, ``"/joint_states"``,
-    ``"/joint_commands"``, ``"/robot_description"``) a DataFrame with one row per message.
+    ``"/joint_commands"``, ``"/robot_description"``, ``"/scene"``, ``"/log"``) a DataFrame with
+    one row per message.
 
     - **Index**: ``time``, the message's log time as a UTC :class:`pandas.DatetimeIndex` (the
       recording's start on the wall clock plus the session time).

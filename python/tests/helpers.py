@@ -58,10 +58,12 @@ def free_port() -> int:
 class ConsoleServer:
     """`selfmotion serve --console` on unique services and a free port (a context manager)."""
 
-    def __init__(self, tmp: Path, q_start_deg: list[float] | None = None, bind: str = "127.0.0.1") -> None:
+    def __init__(
+        self, tmp: Path, q_start_deg: list[float] | None = None, bind: str = "127.0.0.1", port: int | None = None
+    ) -> None:
         import time as _time
 
-        self.port = free_port()
+        self.port = port if port is not None else free_port()
         prefix = f"console-{os.getpid()}-{tmp.name}-{self.port}"
         text = server_config(prefix)
         if q_start_deg is not None:

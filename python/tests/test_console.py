@@ -217,6 +217,18 @@ def test_vr_group_turn_with_the_laser_keeps_the_flange(tmp_path: Path, browser: 
         button(page, "right", "squeeze", 1.0)
         wait_for(lambda: page.evaluate("() => window.selfmotionConsole.panel.selected") == 0)
         button(page, "right", "squeeze", 0.0)
+        # Squeezing the selected group again keeps it (no accidental undo); B clears it.
+        time.sleep(0.1)
+        button(page, "right", "squeeze", 1.0)
+        time.sleep(0.15)
+        button(page, "right", "squeeze", 0.0)
+        assert page.evaluate("() => window.selfmotionConsole.panel.selected") == 0
+        button(page, "right", "b-button", 1.0)
+        wait_for(lambda: page.evaluate("() => window.selfmotionConsole.panel.selected") is None)
+        button(page, "right", "b-button", 0.0)
+        button(page, "right", "squeeze", 1.0)
+        wait_for(lambda: page.evaluate("() => window.selfmotionConsole.panel.selected") == 0)
+        button(page, "right", "squeeze", 0.0)
         before = client.state()
         button(page, "left", "trigger", 1.0)
         wait_for(lambda: client.state().mode == "null_space")
@@ -259,12 +271,14 @@ def test_vr_haptic_pulse_at_the_limit(tmp_path: Path, browser: Browser) -> None:
         page.close()
 
 
-def test_vr_double_trigger_press_recenters_without_moving_the_arm(tmp_path: Path, browser: Browser) -> None:
+def test_vr_the_a_button_recenters_without_engaging_the_arm(tmp_path: Path, browser: Browser) -> None:
     with ConsoleServer(tmp_path) as srv:
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         page = open_console(browser, srv.http + "/?emulate=1")
         enter_vr(page)
-        # Walk 1 m to the side and turn 90° to the left, then press the trigger twice quickly.
+        # No desktop hand markers in the headset.
+        assert page.evaluate("() => Object.values(window.selfmotionConsole.scene.hands).every((h) => !h.visible)")
+        # Walk 1 m to the side and turn 90° to the left, then press A.
         yaw = math.pi / 2
         page.evaluate(
             "([q]) => { window.xrDevice.position.set(1.0, 1.6, 0.0); window.xrDevice.quaternion.set(...q); }",
@@ -274,11 +288,13 @@ def test_vr_double_trigger_press_recenters_without_moving_the_arm(tmp_path: Path
         time.sleep(0.3)
         before = client.state().q_cmd
         root_before = page.evaluate("() => window.selfmotionConsole.scene.robotRoot.matrix.elements.slice()")
-        for _ in range(2):
-            button(page, "right", "trigger", 1.0)
-            time.sleep(0.08)
-            button(page, "right", "trigger", 0.0)
-            time.sleep(0.08)
+        button(page, "right", "a-button", 1.0)
+        modes = set()
+        for _ in range(10):
+            modes.add(client.state().mode)
+            time.sleep(0.02)
+        button(page, "right", "a-button", 0.0)
+        assert modes == {"hold"}, "recentering never clutches"
         wait_for(lambda: page.evaluate("() => window.selfmotionConsole.xr.recenters") == 1)
         root_after = page.evaluate("() => window.selfmotionConsole.scene.robotRoot.matrix.elements.slice()")
         assert not np.allclose(root_before, root_after), "the drawn arm follows the new mapping"
@@ -315,3 +331,45 @@ def test_desktop_gamepad_moves_the_hand(tmp_path: Path, browser: Browser) -> Non
         moved = flange(client) - p0
         assert moved[2] > 0.05 and abs(moved[0]) < 5e-3 and abs(moved[1]) < 5e-3
         page.close()
+
+
+def test_vr_a_lost_link_is_shown_holds_and_reconnecting_needs_a_fresh_clutch(tmp_path: Path, browser: Browser) -> None:
+    srv = ConsoleServer(tmp_path)
+    port = srv.port
+    try:
+        page = open_console(browser, srv.http + "/?emulate=1")
+        enter_vr(page)
+        set_controller(page, "right", [0.2, 1.2, -0.3])
+        set_controller(page, "left", [-0.2, 1.1, -0.35])
+        time.sleep(0.3)
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        button(page, "right", "trigger", 1.0)
+        wait_for(lambda: client.state().mode == "end_effector")
+        del client
+        # The server (and its gateway) goes away with the trigger held.
+        srv.close()
+        wait_for(lambda: page.evaluate("() => window.selfmotionConsole.connection.status") == "lost")
+        app = "window.selfmotionConsole"
+        assert page.evaluate(f"() => {app}.panel.banner").startswith("connection lost")
+        assert page.evaluate(f"() => {app}.scene.live") is False
+        # The loss pattern: three pulses on each controller.
+        wait_for(lambda: page.evaluate(f"() => {app}.xr.pulses.filter((p) => p.amplitude === 1).length") == 6)
+        assert page.evaluate(f"() => {app}.connection.send(null, null, null)") is None
+        page.screenshot(path=str(artifacts_dir() / "console-vr-link-lost.png"))
+        # The server comes back on the same port: the page reconnects by itself.
+        srv = ConsoleServer(tmp_path, port=port)
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        wait_for(lambda: page.evaluate(f"() => {app}.connection.status") == "connected", timeout=20.0)
+        assert page.evaluate(f"() => {app}.panel.banner") is None
+        assert page.evaluate(f"() => {app}.connection.reconnects") >= 1
+        # The trigger held through the drop does not clutch: the arm holds until it is released.
+        wait_for(lambda: client.state().input_seq > 0)
+        time.sleep(0.5)
+        assert client.state().mode == "hold"
+        button(page, "right", "trigger", 0.0)
+        time.sleep(0.2)
+        button(page, "right", "trigger", 1.0)
+        wait_for(lambda: client.state().mode == "end_effector")
+        page.close()
+    finally:
+        srv.close()

@@ -109,11 +109,51 @@ def test_wrong_shape_raises_value_error_naming_q(kin: selfmotion.Kinematics) -> 
         kin.jacobian(np.zeros((7, 1)))
 
 
-def test_wrong_dtype_raises_type_error_naming_q(kin: selfmotion.Kinematics) -> None:
-    with pytest.raises(TypeError, match="`q`.*float64"):
-        kin.fk(np.zeros(7, dtype=np.int32))
+def test_any_real_dtype_is_converted_to_float64(kin: selfmotion.Kinematics) -> None:
+    q = np.array([0.5, 1.0, -0.25, -1.5, 0.75, 1.25, 0.0])  # exact in float16/float32
+    for dtype in (np.float16, np.float32, np.longdouble):
+        np.testing.assert_array_equal(kin.fk(q.astype(dtype)), kin.fk(q))
+    whole = np.array([0, 1, 0, -1, 0, 1, 0])
+    for dtype in (np.int8, np.int32, np.int64, np.uint8):
+        np.testing.assert_array_equal(kin.jacobian(np.abs(whole).astype(dtype)), kin.jacobian(np.abs(whole).astype(float)))
+    np.testing.assert_array_equal(kin.fk(whole.astype(np.int64)), kin.fk(whole.astype(np.float64)))
+
+
+def test_non_real_dtypes_raise_type_error_naming_q(kin: selfmotion.Kinematics) -> None:
+    for bad in (np.zeros(7, dtype=bool), np.zeros(7, dtype=complex), np.array(["a"] * 7), np.zeros(7, dtype=object)):
+        with pytest.raises(TypeError, match="`q`.*real"):
+            kin.fk(bad)
     with pytest.raises(TypeError, match="`q`"):
         kin.fk("not joints")
+
+
+def test_batches_of_configurations_give_stacked_results(kin: selfmotion.Kinematics) -> None:
+    rng = np.random.default_rng(3)
+    qs = rng.uniform(-1.0, 1.0, (5, 7))
+    for method, shape in (
+        (kin.fk, (4, 4)), (kin.jacobian, (6, 7)), (kin.position_jacobian, (3, 7)),
+        (kin.singular_values, (6,)), (kin.nullspace, (7, 4)), (kin.group_residuals, (4,)),
+    ):
+        batch = method(qs)
+        assert batch.shape == (5, *shape) and batch.dtype == np.float64, method
+        for i, q in enumerate(qs):
+            np.testing.assert_array_equal(batch[i], method(q))
+    kin.reset()
+    batch = kin.group_vectors(qs)
+    kin.reset()
+    one_by_one = np.stack([kin.group_vectors(q) for q in qs])
+    np.testing.assert_array_equal(batch, one_by_one)  # signs continue along the batch as over calls
+    links = kin.link_poses(qs.astype(np.float32))
+    assert len(links) == len(kin.link_poses(qs[0])) and links[-1].shape == (5, 4, 4)
+    np.testing.assert_allclose(links[-1][2], kin.fk(qs[2].astype(np.float32)), atol=1e-12)
+    assert kin.fk(np.zeros((0, 7))).shape == (0, 4, 4)
+    np.testing.assert_array_equal(kin.fk(qs.tolist()), kin.fk(qs))
+    with pytest.raises(ValueError, match="`q`.*shape"):
+        kin.fk(np.zeros((5, 6)))
+    bad = qs.copy()
+    bad[3, 2] = np.inf
+    with pytest.raises(ValueError, match="`q`.*not finite"):
+        kin.jacobian(bad)
 
 
 def test_non_finite_joints_raise_value_error(kin: selfmotion.Kinematics) -> None:

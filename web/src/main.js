@@ -59,8 +59,17 @@ async function main() {
   const app = { connection, scene, panel, desktop, xr, standAt: STAND_AT, ready: false, frames: 0 };
   window.selfmotionConsole = app;
 
+  let robotJoints = null;
   connection.addEventListener('welcome', (e) => {
     const w = e.detail;
+    const joints = JSON.stringify(w.robot.joints);
+    if (robotJoints != null) {
+      // A reconnection: the same robot keeps its drawing; another one needs a fresh page.
+      if (joints !== robotJoints) window.location.reload();
+      if (params.get('watch') === '1') connection.release();
+      return;
+    }
+    robotJoints = joints;
     setStatusTexts(w.statuses);
     panel.setup(w.robot.joints, w.robot.lower, w.robot.upper, w.robot.groups);
     scene.setScenario(w.scenario);
@@ -73,11 +82,24 @@ async function main() {
       });
     if (params.get('watch') === '1') connection.release();
   });
-  connection.addEventListener('open', () => {
-    status.textContent = 'connected';
+  // The link's state, everywhere the operator looks: the header, the VR panel's banner, the arm
+  // (greyed while not live) and, on losing it, a haptic pattern on both controllers.
+  const lossText = {
+    lost: 'connection lost — the arm holds; reconnecting…',
+    stale: 'no data from the server — the arm holds',
+    connecting: 'connecting…',
+    watching: 'watching (not in control)',
+  };
+  connection.addEventListener('status', (e) => {
+    const { status: now, previous } = e.detail;
+    const text = now === 'connected' ? null : lossText[now] ?? now;
+    status.textContent = text ?? 'connected';
+    panel.setBanner(now === 'connected' || now === 'watching' ? null : `${text} Release the triggers to clutch again.`);
+    scene.setLive(now === 'connected' || now === 'watching');
+    if (previous === 'connected' && (now === 'lost' || now === 'stale')) xr.lossPattern();
   });
   connection.addEventListener('close', (e) => {
-    status.textContent = `disconnected${e.detail.reason ? `: ${e.detail.reason}` : ''}`;
+    if (e.detail.reason) status.textContent = `disconnected: ${e.detail.reason} — reconnecting…`;
   });
   connection.addEventListener('error', (e) => {
     status.textContent = `gateway: ${e.detail.code} — ${e.detail.message}`;

@@ -27,6 +27,7 @@ export class Panel {
     this.selected = null;
     this.hover = null;
     this.data = null;
+    this.banner = null;
     this.canvas = document.createElement('canvas');
     this.canvas.width = 512;
     this.canvas.height = 384;
@@ -43,6 +44,8 @@ export class Panel {
   setup(names, lower, upper, groups) {
     this.names = names;
     this.groups = groups;
+    this.lower = lower;
+    this.upper = upper;
     this.root.innerHTML = '';
     const bars = document.createElement('div');
     bars.className = 'bars';
@@ -120,6 +123,14 @@ export class Panel {
     this.draw();
   }
 
+  /** A warning across the VR panel (null: none), e.g. the connection is lost. */
+  setBanner(text) {
+    if (text === this.banner) return;
+    this.banner = text;
+    this.root.classList.toggle('lost', text != null);
+    this.draw();
+  }
+
   /** Which group button (or null) is at texture coordinates (u, v) of the VR panel. */
   buttonAt(uv) {
     const x = uv.x * this.canvas.width;
@@ -155,6 +166,21 @@ export class Panel {
       const n = f ? Math.max(0, Math.min(1, f.normalized[i])) : 0.5;
       c.fillStyle = COLORS[f ? f.colors[i] : 'green'];
       c.fillRect(60, y, 440 * n, 26);
+      // The angle, and the limits at the bar's ends, in degrees.
+      const deg = (v) => `${Math.round((v * 180) / Math.PI)}°`;
+      c.font = '15px sans-serif';
+      c.fillStyle = '#fff';
+      if (this.lower?.[i] != null) {
+        c.fillText(deg(this.lower[i]), 64, y + 19);
+        const hi = deg(this.upper[i]);
+        c.fillText(hi, 496 - c.measureText(hi).width, y + 19);
+      }
+      if (s?.q?.[i] != null) {
+        const angle = `${((s.q[i] * 180) / Math.PI).toFixed(1)}°`;
+        c.font = 'bold 17px sans-serif';
+        c.fillText(angle, 280 - c.measureText(angle).width / 2, y + 20);
+      }
+      c.font = '20px sans-serif';
     });
     this.groups.forEach((joints, g) => {
       const r = this.buttonRect(g);
@@ -164,13 +190,34 @@ export class Panel {
       c.fillText(`G${g + 1}`, r.x + 10, r.y + 30);
       const hint = f ? f.hints[g] ?? 0 : 0;
       if (hint !== 0) c.fillText(hint > 0 ? '⟳' : '⟲', r.x + r.w - 30, r.y + 30);
-      c.font = '14px sans-serif';
-      c.fillText(joints.map((j) => this.names[j]).join(' '), r.x + 10, r.y + 58);
+      c.font = 'bold 18px sans-serif';
+      c.fillText(joints.map((j) => this.names[j]).join(' '), r.x + 10, r.y + 60);
       c.font = '20px sans-serif';
     });
     if (this.data?.latencyMs != null) {
       c.fillStyle = '#aaa';
       c.fillText(`${this.data.latencyMs.toFixed(0)} ms`, 420, 26);
+    }
+    if (this.banner) {
+      // Over everything else: the last state shown beneath it is not the arm's.
+      c.fillStyle = 'rgba(200,20,20,0.92)';
+      c.fillRect(0, 0, this.canvas.width, 150);
+      c.fillStyle = '#fff';
+      c.font = 'bold 26px sans-serif';
+      const words = this.banner.split(' ');
+      let line = '';
+      let y = 40;
+      for (const w of words) {
+        if (c.measureText(`${line} ${w}`).width > this.canvas.width - 24 && line) {
+          c.fillText(line, 12, y);
+          y += 32;
+          line = w;
+        } else {
+          line = line ? `${line} ${w}` : w;
+        }
+      }
+      c.fillText(line, 12, y);
+      c.font = '20px sans-serif';
     }
     this.texture.needsUpdate = true;
   }

@@ -65,6 +65,21 @@ export class Scene {
       }
     });
     this.robotRoot.add(this.robot);
+    if (this.live === false) this.setLive(false);
+  }
+
+  /** Greys the arm out while the link is not live (what is drawn is not the arm's state). */
+  setLive(live) {
+    this.live = live;
+    if (!this.robot) return;
+    this.robot.traverse((o) => {
+      if (!o.isMesh || !o.material?.userData.selfmotion) return;
+      const m = o.material;
+      if (m.userData.color == null) m.userData.color = m.color.getHex();
+      m.color.setHex(live ? m.userData.color : 0x555555);
+      m.transparent = !live;
+      m.opacity = live ? 1 : 0.35;
+    });
   }
 
   /** Sets the drawn joint angles (rad) by joint name. */
@@ -132,6 +147,12 @@ export class Scene {
     this.clearanceLine.material.color.set(clearance.state === 'near' ? 0xffa000 : 0xff2020);
   }
 
+  /** Shows or hides the desktop's hand markers (hidden in VR: the controllers are the hands). */
+  showHands(show) {
+    this.handsShown = show;
+    for (const h of Object.values(this.hands)) h.visible = show && h.userData.placed;
+  }
+
   /** A small axes marker for a virtual hand (robot frame pose). */
   setHand(name, position, quaternion, active) {
     let h = this.hands[name];
@@ -144,7 +165,8 @@ export class Scene {
       this.robotRoot.add(h);
       this.hands[name] = h;
     }
-    h.visible = position != null;
+    h.userData.placed = position != null;
+    h.visible = position != null && this.handsShown !== false;
     if (!position) return;
     h.position.set(...position);
     h.quaternion.set(...quaternion);

@@ -2,15 +2,18 @@
 // frame (coordinates.js); right trigger = end-effector clutch; left trigger + selected group =
 // null-space clutch, the left controller's twist about its pointing axis giving the direction;
 // group buttons on the panel above the left controller are picked with a laser pointer from the
-// right controller (point, then squeeze the right grip); pressing the right trigger twice quickly
-// recenters (the thesis' "press the trigger twice to reset"); haptic pulses go to the hand the
-// monitor names.
+// right controller (point, then squeeze the right grip: squeezing the selected group again keeps
+// it, B clears the selection); A on the right controller (or a thumbstick click) recenters — a
+// button that never clutches (the thesis' trigger double press engaged the arm on every press);
+// haptic pulses go to the hand the monitor names. The desktop's hand markers are hidden in VR.
 import * as THREE from 'three';
 
 import { Recenter } from './coordinates.js';
 
-const DOUBLE_PRESS_S = 0.4;
-const SHORT_PRESS_S = 0.25;
+/** xr-standard gamepad buttons of the right controller. */
+const THUMBSTICK = 3;
+const A_BUTTON = 4;
+const B_BUTTON = 5;
 /** Where recentering puts the operator: 1.3 m in front of the robot base, robot frame. */
 export const STAND_AT = new THREE.Vector3(1.3, 0, 0);
 
@@ -22,8 +25,8 @@ export class XRMode {
     this.recenter = new Recenter(STAND_AT);
     this.session = null;
     this.hands = { left: null, right: null };
-    this.pressStart = null;
-    this.lastShortPress = -1;
+    this.recenterWas = false;
+    this.clearWas = false;
     this.squeezeWas = false;
     this.recenters = 0;
     this.pulses = [];
@@ -47,10 +50,12 @@ export class XRMode {
     if (this.session) return this.session;
     const session = await navigator.xr.requestSession('immersive-vr', { optionalFeatures: ['local-floor'] });
     this.session = session;
+    this.scene.showHands(false);
     session.addEventListener('end', () => {
       this.session = null;
       this.panel.mesh.visible = false;
       this.laser.visible = false;
+      this.scene.showHands(true);
     });
     await this.scene.renderer.xr.setSession(session);
     return session;
@@ -83,7 +88,7 @@ export class XRMode {
     this.hands = hands;
     this.placePanel(poses.left);
     this.pointLaser(poses.right);
-    this.detectRecenter(now, hands.right, frame, ref);
+    this.detectRecenter(poses.right, frame, ref);
     this.connection.send(hands.right, hands.left, this.panel.selected);
   }
 
@@ -122,27 +127,22 @@ export class XRMode {
     this.laser.matrixWorldNeedsUpdate = true;
     this.laser.visible = true;
     const squeeze = (right.source.gamepad?.buttons[1]?.value ?? 0) > 0.5;
-    if (squeeze && !this.squeezeWas && hover != null) {
-      this.panel.select(this.panel.selected === hover ? null : hover);
+    // Squeezing selects the group pointed at; the selected one stays selected (no toggle).
+    if (squeeze && !this.squeezeWas && hover != null && this.panel.selected !== hover) {
+      this.panel.select(hover);
     }
     this.squeezeWas = squeeze;
+    const clear = (right.source.gamepad?.buttons[B_BUTTON]?.value ?? 0) > 0.5;
+    if (clear && !this.clearWas && this.panel.selected != null) this.panel.select(null);
+    this.clearWas = clear;
   }
 
-  detectRecenter(now, right, frame, ref) {
-    const pressed = right && right.trigger > 0.5;
-    if (pressed && this.pressStart == null) this.pressStart = now;
-    if (!pressed && this.pressStart != null) {
-      const length = now - this.pressStart;
-      this.pressStart = null;
-      if (length < SHORT_PRESS_S) {
-        if (now - this.lastShortPress < DOUBLE_PRESS_S) {
-          this.doRecenter(frame, ref);
-          this.lastShortPress = -1;
-        } else {
-          this.lastShortPress = now;
-        }
-      }
-    }
+  /** A (or a thumbstick click) on the right controller: recenter on its press. */
+  detectRecenter(right, frame, ref) {
+    const buttons = right?.source.gamepad?.buttons ?? [];
+    const pressed = (buttons[A_BUTTON]?.value ?? 0) > 0.5 || (buttons[THUMBSTICK]?.value ?? 0) > 0.5;
+    if (pressed && !this.recenterWas) this.doRecenter(frame, ref);
+    this.recenterWas = pressed;
   }
 
   doRecenter(frame, ref) {
@@ -152,6 +152,17 @@ export class XRMode {
     this.recenter.recenter(t.position, t.orientation, STAND_AT);
     this.scene.setRobotRoot(this.recenter.robotRootMatrix());
     this.recenters += 1;
+  }
+
+  /** The link was lost: three strong pulses on both controllers (unlike any monitor pulse). */
+  lossPattern() {
+    if (!this.session) return;
+    for (let k = 0; k < 3; k += 1) {
+      setTimeout(() => {
+        this.pulse('left', 1.0, 0.12);
+        this.pulse('right', 1.0, 0.12);
+      }, k * 250);
+    }
   }
 
   /** A haptic pulse on the named hand, if its controller has an actuator. */

@@ -8,24 +8,40 @@ use pyo3::prelude::*;
 
 use crate::errors::{type_error, value_error};
 
+/// `obj` as a float64 numpy array: float64 as it is; any other real dtype (floats, signed and
+/// unsigned integers) converted; booleans, complex numbers and objects refused.
+fn float64_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    array: &Bound<'py, PyUntypedArray>,
+    arg: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let f64_type = numpy::dtype::<f64>(obj.py());
+    let dtype = array.dtype();
+    let converted = if dtype.is_equiv_to(&f64_type) {
+        obj.clone()
+    } else if matches!(dtype.kind(), b'f' | b'i' | b'u') {
+        obj.call_method1("astype", (f64_type,))?
+    } else {
+        return Err(type_error(
+            arg,
+            format!("expected an array of real numbers, got dtype {dtype}"),
+        ));
+    };
+    converted
+        .cast_into::<PyArrayDyn<f64>>()
+        .map_err(|_| type_error(arg, "expected an array of real numbers"))
+}
+
 /// Reads `obj` as float64 values with shape `shape` (`None` = any length along that axis),
-/// flattened in row-major order. numpy arrays must be float64; other sequences must hold numbers.
+/// flattened in row-major order. numpy arrays of any real dtype are converted to float64; other
+/// sequences must hold numbers.
 pub fn floats(
     obj: &Bound<'_, PyAny>,
     arg: &str,
     shape: &[Option<usize>],
 ) -> PyResult<(Vec<f64>, Vec<usize>)> {
     let (data, got) = if let Ok(array) = obj.cast::<PyUntypedArray>() {
-        let f64_type = numpy::dtype::<f64>(obj.py());
-        if !array.dtype().is_equiv_to(&f64_type) {
-            return Err(type_error(
-                arg,
-                format!("expected a float64 array, got dtype {}", array.dtype()),
-            ));
-        }
-        let typed = obj
-            .cast::<PyArrayDyn<f64>>()
-            .map_err(|_| type_error(arg, "expected a float64 array"))?;
+        let typed = float64_array(obj, array, arg)?;
         let view = typed.readonly();
         let view = view.as_array();
         (
@@ -35,9 +51,9 @@ pub fn floats(
     } else {
         match shape.len() {
             1 => {
-                let v: Vec<f64> = obj.extract().map_err(|_| {
-                    type_error(arg, "expected a float64 array or a sequence of numbers")
-                })?;
+                let v: Vec<f64> = obj
+                    .extract()
+                    .map_err(|_| type_error(arg, "expected an array or a sequence of numbers"))?;
                 let n = v.len();
                 (v, vec![n])
             }
@@ -45,7 +61,7 @@ pub fn floats(
                 let rows: Vec<Vec<f64>> = obj.extract().map_err(|_| {
                     type_error(
                         arg,
-                        "expected a 2-D float64 array or a sequence of sequences of numbers",
+                        "expected a 2-D array or a sequence of sequences of numbers",
                     )
                 })?;
                 let cols = rows.first().map_or(0, Vec::len);
@@ -88,6 +104,37 @@ pub fn vector(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f64>>
     Ok(v)
 }
 
+/// Joint configurations: one (shape `(n,)`, `batched` false) or a batch (`(m, n)`, true), each
+/// of exactly `n` finite values.
+pub fn configurations(
+    obj: &Bound<'_, PyAny>,
+    arg: &str,
+    n: usize,
+) -> PyResult<(Vec<Vec<f64>>, bool)> {
+    let ndim = match obj.cast::<PyUntypedArray>() {
+        Ok(a) => a.ndim(),
+        // A sequence whose first element is itself a sequence is a batch.
+        Err(_) => match obj.get_item(0) {
+            Ok(first)
+                if !first.is_instance_of::<pyo3::types::PyString>() && first.len().is_ok() =>
+            {
+                2
+            }
+            _ => 1,
+        },
+    };
+    if ndim == 2 {
+        let (v, _) = floats(obj, arg, &[None, Some(n)])?;
+        finite(&v, arg)?;
+        Ok((
+            v.chunks_exact(n.max(1)).map(<[f64]>::to_vec).collect(),
+            true,
+        ))
+    } else {
+        Ok((vec![vector(obj, arg, n)?], false))
+    }
+}
+
 /// An (n, 3) array of points.
 pub fn points(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<nalgebra::Vector3<f64>>> {
     let (v, _) = floats(obj, arg, &[None, Some(3)])?;
@@ -116,6 +163,15 @@ pub fn finite(v: &[f64], arg: &str) -> PyResult<()> {
 /// A new 1-D float64 array.
 pub fn array1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
+}
+
+/// A new float64 array of `shape` from row-major data.
+pub fn array_nd<'py>(
+    py: Python<'py>,
+    shape: &[usize],
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_vec(py, data).reshape(shape)?.into_any())
 }
 
 /// A new 2-D float64 array from row-major data.

@@ -7,7 +7,7 @@ use selfmotion_kinematics::{
     Chain, DEFAULT_BASE, DEFAULT_TIP, JointGroups, KinematicsState, MAX_GROUPS,
 };
 
-use crate::conv::{array1, array2, matrix, pose, vector};
+use crate::conv::{array_nd, array1, configurations};
 use crate::errors;
 
 /// The thesis' four iiwa groups for a 7-joint arm, else one group per joint.
@@ -40,12 +40,30 @@ impl PyKinematics {
         })
     }
 
-    fn at(&mut self, q: &Bound<'_, PyAny>) -> PyResult<&KinematicsState> {
-        let q = vector(q, "q", self.chain.dof())?;
-        self.state
-            .update(&self.chain, &q)
-            .map_err(|e| errors::kinematics("q", e))?;
-        Ok(&self.state)
+    /// `per` at every configuration of `q` — `(n,)`: its result of shape `shape`; `(m, n)`: the
+    /// `m` results stacked, shape `(m, *shape)`, computed in order (the group vectors' signs
+    /// follow the batch as they follow successive calls).
+    fn each<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        shape: &[usize],
+        per: impl Fn(&KinematicsState, &mut Vec<f64>),
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (qs, batched) = configurations(q, "q", self.chain.dof())?;
+        let mut data = Vec::with_capacity(qs.len() * shape.iter().product::<usize>());
+        for q in &qs {
+            self.state
+                .update(&self.chain, q)
+                .map_err(|e| errors::kinematics("q", e))?;
+            per(&self.state, &mut data);
+        }
+        let mut full = Vec::with_capacity(shape.len() + 1);
+        if batched {
+            full.push(qs.len());
+        }
+        full.extend_from_slice(shape);
+        array_nd(py, &full, data)
     }
 
     /// The model.
@@ -150,8 +168,7 @@ impl PyKinematics {
     }
 
     fn fk<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.at(q)?;
-        pose(py, s.flange())
+        self.each(py, q, &[4, 4], |s, out| push_pose(out, s.flange()))
     }
 
     fn link_poses<'py>(
@@ -159,8 +176,22 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Vec<Bound<'py, PyAny>>> {
-        let s = self.at(q)?;
-        s.frames().as_slice().iter().map(|f| pose(py, f)).collect()
+        let links = self.chain.link_names().len();
+        let (qs, batched) = configurations(q, "q", self.chain.dof())?;
+        let mut per_link = vec![Vec::with_capacity(qs.len() * 16); links];
+        for q in &qs {
+            self.state
+                .update(&self.chain, q)
+                .map_err(|e| errors::kinematics("q", e))?;
+            for (out, frame) in per_link.iter_mut().zip(self.state.frames().as_slice()) {
+                push_pose(out, frame);
+            }
+        }
+        let shape: &[usize] = if batched { &[qs.len(), 4, 4] } else { &[4, 4] };
+        per_link
+            .into_iter()
+            .map(|data| array_nd(py, shape, data))
+            .collect()
     }
 
     fn jacobian<'py>(
@@ -168,8 +199,10 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.at(q)?;
-        matrix(py, &s.jacobian().matrix())
+        let n = self.chain.dof();
+        self.each(py, q, &[6, n], |s, out| {
+            push_matrix(out, &s.jacobian().matrix())
+        })
     }
 
     fn position_jacobian<'py>(
@@ -177,17 +210,21 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.at(q)?;
-        matrix(py, &s.position_jacobian().matrix())
+        let n = self.chain.dof();
+        self.each(py, q, &[3, n], |s, out| {
+            push_matrix(out, &s.position_jacobian().matrix())
+        })
     }
 
     fn singular_values<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-        let s = self.at(q)?;
-        Ok(array1(py, s.svd().singular_values().as_slice()))
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let k = self.state.svd().singular_values().len();
+        self.each(py, q, &[k], |s, out| {
+            out.extend_from_slice(s.svd().singular_values().as_slice())
+        })
     }
 
     fn nullspace<'py>(
@@ -195,8 +232,10 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.at(q)?;
-        matrix(py, &s.nullspace().basis())
+        let (rows, cols) = self.state.nullspace().basis().shape();
+        self.each(py, q, &[rows, cols], |s, out| {
+            push_matrix(out, &s.nullspace().basis())
+        })
     }
 
     fn group_vectors<'py>(
@@ -205,26 +244,24 @@ impl PyKinematics {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.chain.dof();
-        let s = self.at(q)?;
-        let g = s.group_vectors();
-        let cols = g.len();
-        let mut data = vec![0.0; n * cols];
-        for (c, v) in g.iter().enumerate() {
+        let cols = self.groups.len();
+        self.each(py, q, &[n, cols], |s, out| {
+            let g = s.group_vectors();
             for r in 0..n {
-                data[r * cols + c] = v.vector[r];
+                out.extend(g.iter().map(|v| v.vector[r]));
             }
-        }
-        array2(py, n, cols, data)
+        })
     }
 
     fn group_residuals<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-        let s = self.at(q)?;
-        let r: Vec<f64> = s.group_vectors().iter().map(|v| v.residual).collect();
-        Ok(array1(py, &r))
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let cols = self.groups.len();
+        self.each(py, q, &[cols], |s, out| {
+            out.extend(s.group_vectors().iter().map(|v| v.residual))
+        })
     }
 
     fn reset(&mut self) {
@@ -239,5 +276,25 @@ impl PyKinematics {
             self.chain.base_link(),
             self.chain.tip_link()
         )
+    }
+}
+
+/// Appends a 4×4 homogeneous transform, row-major.
+fn push_pose(out: &mut Vec<f64>, iso: &nalgebra::IsometryMatrix3<f64>) {
+    push_matrix(out, &iso.to_homogeneous());
+}
+
+/// Appends a matrix, row-major.
+fn push_matrix<R, C, S>(out: &mut Vec<f64>, m: &nalgebra::Matrix<f64, R, C, S>)
+where
+    R: nalgebra::Dim,
+    C: nalgebra::Dim,
+    S: nalgebra::RawStorage<f64, R, C>,
+{
+    let (rows, cols) = m.shape();
+    for r in 0..rows {
+        for c in 0..cols {
+            out.push(m[(r, c)]);
+        }
     }
 }
