@@ -23,6 +23,8 @@ export class Connection extends EventTarget {
     this.sent = new Map(); // seq → performance.now() at sending
     this.latency = null; // ms, smoothed
     this.latencyLast = null;
+    // performance.now() when the input a state acknowledges was sent (for "→ drawn" latency).
+    this.ackSentAt = null;
     this.role = 'none';
     this.welcome = null;
     this.state = null;
@@ -103,7 +105,8 @@ export class Connection extends EventTarget {
         break;
       case 'state': {
         if (msg.ack != null && this.sent.has(msg.ack)) {
-          const rtt = performance.now() - this.sent.get(msg.ack);
+          this.ackSentAt = this.sent.get(msg.ack);
+          const rtt = performance.now() - this.ackSentAt;
           this.latencyLast = rtt;
           this.latency = this.latency == null ? rtt : 0.9 * this.latency + 0.1 * rtt;
           for (const k of this.sent.keys()) if (k <= msg.ack) this.sent.delete(k);

@@ -56,7 +56,7 @@ async function main() {
   scene.controls.update();
 
   const status = document.getElementById('connection');
-  const app = { connection, scene, panel, desktop, xr, standAt: STAND_AT, ready: false, frames: 0 };
+  const app = { connection, scene, panel, desktop, xr, standAt: STAND_AT, ready: false, frames: 0, drawnLatency: null, drawnLatencyLast: null };
   window.selfmotionConsole = app;
 
   let robotJoints = null;
@@ -146,6 +146,13 @@ async function main() {
     lastRender = time;
     app.frames += 1;
     scene.render();
+    // Input sent → a state acknowledging it received → drawn: the whole loop the operator sees.
+    if (connection.ackSentAt != null) {
+      const drawn = performance.now() - connection.ackSentAt;
+      connection.ackSentAt = null;
+      app.drawnLatencyLast = drawn;
+      app.drawnLatency = app.drawnLatency == null ? drawn : 0.9 * app.drawnLatency + 0.1 * drawn;
+    }
   });
 
   const vrButton = document.getElementById('enter-vr');
