@@ -30,11 +30,11 @@ export class Panel {
     this.banner = null;
     this.canvas = document.createElement('canvas');
     this.canvas.width = 512;
-    this.canvas.height = 384;
+    this.canvas.height = 420;
     this.texture = new THREE.CanvasTexture(this.canvas);
     this.texture.colorSpace = THREE.SRGBColorSpace;
     this.mesh = new THREE.Mesh(
-      new THREE.PlaneGeometry(0.24, 0.18),
+      new THREE.PlaneGeometry(0.24, (0.24 * 420) / 512),
       new THREE.MeshBasicMaterial({ map: this.texture, transparent: true, side: THREE.DoubleSide }),
     );
     this.mesh.name = 'joint-panel';
@@ -144,7 +144,7 @@ export class Panel {
 
   buttonRect(g) {
     const w = (this.canvas.width - 20) / Math.max(1, this.groups.length);
-    return { x: 10 + g * w, y: 300, w: w - 8, h: 70 };
+    return { x: 10 + g * w, y: 336, w: w - 8, h: 70 };
   }
 
   /** The VR panel's drawing. */
@@ -182,6 +182,18 @@ export class Panel {
       }
       c.font = '20px sans-serif';
     });
+    // The robot's FRI session and the clearance, when there are such things.
+    const extra = [];
+    const r0 = s?.robot;
+    if (r0) extra.push(`robot ${r0.session.replaceAll('_', ' ')} · ${r0.quality}${r0.safety_stop ? ' · SAFETY STOP' : ''}${r0.drives_active ? '' : ' · drives off'}`);
+    const cl = s?.clearance;
+    if (cl?.closest) extra.push(`clearance ${(cl.closest.distance * 1000).toFixed(0)} mm${cl.state !== 'clear' ? ` (${cl.state})` : ''}`);
+    if (extra.length) {
+      c.font = '17px sans-serif';
+      c.fillStyle = cl && cl.state !== 'clear' ? '#ffb000' : '#ccc';
+      c.fillText(extra.join(' · '), 10, 318);
+      c.font = '20px sans-serif';
+    }
     this.groups.forEach((joints, g) => {
       const r = this.buttonRect(g);
       c.fillStyle = this.selected === g ? '#3b7bdb' : this.hover === g ? '#555' : '#333';
