@@ -331,4 +331,17 @@ mod tests {
             );
         }
     }
+
+    #[test]
+    fn a_taken_port_is_a_start_error_naming_the_address() {
+        let chain = Chain::iiwa7();
+        let setup = LiveSetup::new(64, 10, Scene::default());
+        let first = LiveView::start("127.0.0.1:0", &chain, &setup).unwrap();
+        let addr = format!("127.0.0.1:{}", first.port());
+        match LiveView::start(&addr, &chain, &setup) {
+            Err(LiveError::Start { addr: a, .. }) => assert_eq!(a, addr),
+            other => panic!("expected a start error, got {other:?}"),
+        }
+        assert_eq!(first.finish().unwrap().dropped, 0);
+    }
 }
