@@ -62,11 +62,11 @@ async function main() {
   let robotJoints = null;
   connection.addEventListener('welcome', (e) => {
     const w = e.detail;
+    if (params.get('watch') === '1') connection.release();
     const joints = JSON.stringify(w.robot.joints);
     if (robotJoints != null) {
       // A reconnection: the same robot keeps its drawing; another one needs a fresh page.
       if (joints !== robotJoints) window.location.reload();
-      if (params.get('watch') === '1') connection.release();
       return;
     }
     robotJoints = joints;
@@ -80,7 +80,6 @@ async function main() {
         scene.loadRobot(text);
         app.ready = true;
       });
-    if (params.get('watch') === '1') connection.release();
   });
   // The link's state, everywhere the operator looks: the header, the VR panel's banner, the arm
   // (greyed while not live) and, on losing it, a haptic pattern on both controllers.

@@ -81,27 +81,13 @@ fn demo_json_reports_the_stall_and_the_completion_and_writes_mcap() {
             .filter(|m| m.as_ref().unwrap().channel.topic == "/state")
             .count();
         assert_eq!(Some(states as u64), condition["cycles"].as_u64());
-        let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
-        let session = summary
-            .metadata_indexes
-            .iter()
-            .find(|m| m.name == "selfmotion.session")
-            .expect("session metadata");
-        let meta = mcap::read::metadata(&bytes, session).unwrap();
-        assert_eq!(meta.metadata["condition"], name);
+        assert_eq!(session_metadata(&bytes)["condition"], name);
     }
     assert!(!mcap.exists(), "no file for all conditions together");
     // The table recordings hold the table scenario's obstacles and every state's clearance.
     let bytes = std::fs::read(dir.join("demo-4-table_end_effector_only.mcap")).unwrap();
-    let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
-    let session = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "selfmotion.session")
-        .expect("session metadata");
-    let meta = mcap::read::metadata(&bytes, session).unwrap();
     let obstacles: serde_json::Value =
-        serde_json::from_str(&meta.metadata["obstacles.thesis_with_table"]).unwrap();
+        serde_json::from_str(&session_metadata(&bytes)["obstacles.thesis_with_table"]).unwrap();
     assert_eq!(obstacles[1]["name"], "shelf");
     let last = mcap::MessageStream::new(&bytes)
         .unwrap()
@@ -172,4 +158,15 @@ fn console_ignores_stray_signals_and_stops_on_sigterm() {
 
 unsafe extern "C" {
     fn kill(pid: i32, sig: i32) -> i32;
+}
+
+/// The `selfmotion.session` metadata record of a finished recording.
+fn session_metadata(bytes: &[u8]) -> std::collections::BTreeMap<String, String> {
+    let summary = mcap::read::Summary::read(bytes).unwrap().unwrap();
+    let session = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "selfmotion.session")
+        .expect("session metadata");
+    mcap::read::metadata(bytes, session).unwrap().metadata
 }

@@ -83,7 +83,7 @@ def _task(log: Log, task: str | None) -> str:
         return session["task"]
     condition, scenario = session.get("condition"), session.get("scenario")
     if condition or scenario:
-        parts = [p for p in (f"scenario {scenario}" if scenario else None, f"condition {condition}" if condition else None) if p]
+        parts = [f"{key} {value}" for key, value in (("scenario", scenario), ("condition", condition)) if value]
         return "follow the path from the start sphere to the finish sphere (" + ", ".join(parts) + ")"
     return "teleoperation"
 

@@ -113,42 +113,26 @@ fn nanos(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
-const GREEN: Color = Color {
-    r: 0.1,
-    g: 0.75,
-    b: 0.2,
-    a: 0.45,
-};
-const RED: Color = Color {
-    r: 0.85,
-    g: 0.1,
-    b: 0.1,
-    a: 0.45,
-};
-const PATH: Color = Color {
-    r: 1.0,
-    g: 0.8,
-    b: 0.1,
-    a: 1.0,
-};
-const OBSTACLE: Color = Color {
-    r: 0.55,
-    g: 0.45,
-    b: 0.35,
-    a: 0.7,
-};
-const FLOOR: Color = Color {
-    r: 0.5,
-    g: 0.5,
-    b: 0.5,
-    a: 0.25,
-};
-const LABEL: Color = Color {
-    r: 1.0,
-    g: 1.0,
-    b: 1.0,
-    a: 1.0,
-};
+/// Serialises `value` into `buf` and hands it to `out` as `channel`'s message at `log_time`.
+fn emit<T: Serialize, E>(
+    buf: &mut Vec<u8>,
+    channel: Channel,
+    log_time: u64,
+    value: &T,
+    out: &mut impl FnMut(Channel, u64, &[u8]) -> Result<(), E>,
+) -> Result<(), E> {
+    buf.clear();
+    // Serialising these plain structs into a Vec cannot fail.
+    let _ = serde_json::to_writer(&mut *buf, value);
+    out(channel, log_time, buf)
+}
+
+const GREEN: Color = Color::rgba(0.1, 0.75, 0.2, 0.45);
+const RED: Color = Color::rgba(0.85, 0.1, 0.1, 0.45);
+const PATH: Color = Color::rgba(1.0, 0.8, 0.1, 1.0);
+const OBSTACLE: Color = Color::rgba(0.55, 0.45, 0.35, 0.7);
+const FLOOR: Color = Color::rgba(0.5, 0.5, 0.5, 0.25);
+const LABEL: Color = Color::rgba(1.0, 1.0, 1.0, 1.0);
 
 impl Encoder {
     pub(crate) fn new(chain: &Chain, start_unix_ns: u64, tf_every: u64) -> Self {
@@ -174,20 +158,6 @@ impl Encoder {
         Stamp::from_nanos(self.log_time(t))
     }
 
-    fn encode<T: Serialize, E>(
-        &mut self,
-        channel: Channel,
-        t: f64,
-        value: &T,
-        out: &mut impl FnMut(Channel, u64, &[u8]) -> Result<(), E>,
-    ) -> Result<(), E> {
-        self.buf.clear();
-        // Serialising these plain structs into a Vec cannot fail.
-        let _ = serde_json::to_writer(&mut self.buf, value);
-        let log_time = self.log_time(t);
-        out(channel, log_time, &self.buf)
-    }
-
     /// The messages of one record: an input; or a state with its joint states and (every
     /// `tf_every`-th) its transforms; or a feedback.
     pub(crate) fn record<E>(
@@ -201,10 +171,18 @@ impl Encoder {
                     msg: *msg,
                     received: *t,
                 };
-                self.encode(Channel::Input, *t, &v, out)
+                let log_time = self.log_time(*t);
+                emit(&mut self.buf, Channel::Input, log_time, &v, out)
             }
             Record::State(s) => {
-                self.encode(Channel::State, s.t, &StateRecord::new(*s), out)?;
+                let log_time = self.log_time(s.t);
+                emit(
+                    &mut self.buf,
+                    Channel::State,
+                    log_time,
+                    &StateRecord::new(*s),
+                    out,
+                )?;
                 self.joint_states(s, out)?;
                 if self.states % self.tf_every == 0 {
                     self.transforms(s, out)?;
@@ -213,7 +191,14 @@ impl Encoder {
                 Ok(())
             }
             Record::Feedback(f) => {
-                self.encode(Channel::Feedback, f.t, &FeedbackRecord { msg: *f }, out)
+                let log_time = self.log_time(f.t);
+                emit(
+                    &mut self.buf,
+                    Channel::Feedback,
+                    log_time,
+                    &FeedbackRecord { msg: *f },
+                    out,
+                )
             }
         }
     }
@@ -224,9 +209,11 @@ impl Encoder {
         t: f64,
         out: &mut impl FnMut(Channel, u64, &[u8]) -> Result<(), E>,
     ) -> Result<(), E> {
-        let urdf = self.chain.urdf().to_owned();
-        let v = RobotDescription { data: &urdf };
-        self.encode(Channel::RobotDescription, t, &v, out)
+        let log_time = self.log_time(t);
+        let v = RobotDescription {
+            data: self.chain.urdf(),
+        };
+        emit(&mut self.buf, Channel::RobotDescription, log_time, &v, out)
     }
 
     /// `/log`: a `foxglove.Log` at session time `t` (`level` 2 INFO, 3 WARNING, 4 ERROR).
@@ -245,7 +232,8 @@ impl Encoder {
             file: "",
             line: 0,
         };
-        self.encode(Channel::Log, t, &v, out)
+        let log_time = self.log_time(t);
+        emit(&mut self.buf, Channel::Log, log_time, &v, out)
     }
 
     /// `/scene`: a `foxglove.SceneUpdate` of `scene` at session time `t`, in the base frame.
@@ -256,7 +244,8 @@ impl Encoder {
         out: &mut impl FnMut(Channel, u64, &[u8]) -> Result<(), E>,
     ) -> Result<(), E> {
         let v = scene_update(scene, self.stamp(t), self.chain.base_link());
-        self.encode(Channel::Scene, t, &v, out)
+        let log_time = self.log_time(t);
+        emit(&mut self.buf, Channel::Scene, log_time, &v, out)
     }
 
     /// `sensor_msgs/JointState`-shaped messages of a state: the measured joints (position,
@@ -269,7 +258,8 @@ impl Encoder {
         out: &mut impl FnMut(Channel, u64, &[u8]) -> Result<(), E>,
     ) -> Result<(), E> {
         let n = (s.dof as usize).min(self.joint_names.len()).min(s.q.len());
-        let names = std::mem::take(&mut self.joint_names);
+        let names = &self.joint_names;
+        let log_time = self.log_time(s.t);
         let header = Header {
             stamp: self.stamp(s.t),
             frame_id: "",
@@ -289,11 +279,20 @@ impl Encoder {
             velocity: &[],
             effort: &[],
         };
-        let result = self
-            .encode(Channel::JointStates, s.t, &measured, out)
-            .and_then(|()| self.encode(Channel::JointCommands, s.t, &commanded, out));
-        self.joint_names = names;
-        result
+        emit(
+            &mut self.buf,
+            Channel::JointStates,
+            log_time,
+            &measured,
+            out,
+        )?;
+        emit(
+            &mut self.buf,
+            Channel::JointCommands,
+            log_time,
+            &commanded,
+            out,
+        )
     }
 
     /// `foxglove.FrameTransforms`: parent → child for every link, from FK of the measured joints.
@@ -304,13 +303,13 @@ impl Encoder {
     ) -> Result<(), E> {
         let n = self.chain.dof();
         let stamp = self.stamp(s.t);
+        let log_time = self.log_time(s.t);
         let ok = self.chain.link_frames(&s.q[..n], &mut self.frames).is_ok();
-        let names = std::mem::take(&mut self.link_names);
-        let mut transforms = Vec::with_capacity(names.len());
+        let mut transforms = Vec::with_capacity(self.link_names.len());
         if ok {
             let mut parent_name = self.chain.base_link();
             let mut parent = IsometryMatrix3::identity();
-            for (frame, name) in self.frames.as_slice().iter().zip(&names) {
+            for (frame, name) in self.frames.as_slice().iter().zip(&self.link_names) {
                 let local = parent.inverse() * frame;
                 transforms.push(FrameTransform {
                     timestamp: stamp,
@@ -326,11 +325,7 @@ impl Encoder {
             }
         }
         let v = FrameTransforms { transforms };
-        self.buf.clear();
-        let _ = serde_json::to_writer(&mut self.buf, &v);
-        drop(v);
-        self.link_names = names;
-        out(Channel::Tf, self.log_time(s.t), &self.buf)
+        emit(&mut self.buf, Channel::Tf, log_time, &v, out)
     }
 }
 

@@ -44,6 +44,16 @@ impl Stamp {
     }
 }
 
+/// A string that is one of `names` or `"unknown"`.
+fn names_schema<'a>(names: impl Iterator<Item = &'a str>, description: &str) -> Schema {
+    let names: Vec<&str> = names.chain(["unknown"]).collect();
+    json_schema!({
+        "type": "string",
+        "enum": names,
+        "description": description,
+    })
+}
+
 /// A control mode by name (`"unknown"` for a number no mode has).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(transparent)]
@@ -62,13 +72,10 @@ impl JsonSchema for ModeName {
     }
 
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        let mut names: Vec<&str> = Mode::ALL.iter().map(|m| m.as_str()).collect();
-        names.push("unknown");
-        json_schema!({
-            "type": "string",
-            "enum": names,
-            "description": "The control mode `mode` by name",
-        })
+        names_schema(
+            Mode::ALL.iter().map(|m| m.as_str()),
+            "The control mode `mode` by name",
+        )
     }
 }
 
@@ -90,13 +97,10 @@ impl JsonSchema for StatusName {
     }
 
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        let mut names: Vec<&str> = StatusCode::ALL.iter().map(|c| c.as_str()).collect();
-        names.push("unknown");
-        json_schema!({
-            "type": "string",
-            "enum": names,
-            "description": "The status `status` by name",
-        })
+        names_schema(
+            StatusCode::ALL.iter().map(|c| c.as_str()),
+            "The status `status` by name",
+        )
     }
 }
 
@@ -265,6 +269,13 @@ pub struct Color {
     pub b: f64,
     /// Alpha (opacity).
     pub a: f64,
+}
+
+impl Color {
+    /// The colour of red, green, blue and alpha (0..1).
+    pub const fn rgba(r: f64, g: f64, b: f64, a: f64) -> Self {
+        Color { r, g, b, a }
+    }
 }
 
 /// A `foxglove.Pose`.

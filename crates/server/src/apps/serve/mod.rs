@@ -17,7 +17,9 @@ use thiserror::Error;
 
 use selfmotion_kinematics::Chain;
 
-use super::build::{recording_scene, simulated_backend, start_recorder};
+#[cfg(feature = "live")]
+use super::build::recording_scene;
+use super::build::{simulated_backend, start_recorder};
 use super::signals::ignore_stray_signals;
 use crate::config::ServerConfig;
 use crate::core::MeasuredState;
@@ -175,10 +177,9 @@ pub fn serve_with(
         }
         None => None,
     };
+    // Without the live view its sink is nothing.
     #[cfg(not(feature = "live"))]
-    let mut live: Option<Recorder> = None;
-    #[cfg(not(feature = "live"))]
-    let _ = recording_scene;
+    let mut live = ();
     let mut cycle = Cycle::new(config.teleop(&chain, &config.teleop)?, backend);
     for line in configure_realtime(
         config.loop_.realtime_priority,
@@ -295,8 +296,6 @@ pub fn serve_with(
     if let Some(view) = live {
         summary.live = view.finish().ok();
     }
-    #[cfg(not(feature = "live"))]
-    drop(live);
     if let Some(r) = recorder {
         let failure = r.failure();
         match r.finish() {
