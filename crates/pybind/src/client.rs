@@ -9,7 +9,15 @@ use selfmotion_server::ipc::client::Client;
 use crate::errors::{self, value_error};
 use crate::session::{PyFeedback, PyState, group, hand, load_config};
 
-/// A live connection to a server's iceoryx2 services.
+/// An operator client of a running ``selfmotion serve`` (iceoryx2, same machine).
+///
+/// Args:
+///     timeout: how long to wait for the server and for each state, s (0 < timeout ≤ 3600).
+///     config: the server's configuration TOML file (for its service names and robot).
+///     config_toml: the same as text.
+///
+/// Raises:
+///     selfmotion.errors.ServerTimeoutError: (a ``TimeoutError``) no server within ``timeout``.
 #[pyclass(name = "Client", module = "selfmotion._native", unsendable)]
 pub struct PyClient {
     inner: Option<Client>,
@@ -41,6 +49,10 @@ impl PyClient {
         Ok(PyClient { inner: Some(inner) })
     }
 
+    /// Publishes one operator input; returns its sequence number.
+    ///
+    /// The first client whose input is accepted owns control; others are refused (they watch)
+    /// until the owner releases it or sends nothing for the input timeout (0.1 s).
     #[pyo3(signature = (right=None, left=None, group=None))]
     fn send(
         &mut self,
@@ -61,27 +73,32 @@ impl PyClient {
         self.client()?.release().map_err(errors::client)
     }
 
+    /// The newest state (waits up to the timeout for one newer than the last returned).
     fn state(&mut self) -> PyResult<PyState> {
         let inner = self.client()?.state().map_err(errors::client)?;
         Ok(PyState { inner })
     }
 
+    /// The newest feedback (waits up to the timeout for a new one).
     fn feedback(&mut self) -> PyResult<PyFeedback> {
         let inner = self.client()?.feedback().map_err(errors::client)?;
         Ok(PyFeedback { inner })
     }
 
+    /// This client's id (the state's owner while it holds control).
     #[getter]
     fn client_id(&mut self) -> PyResult<u64> {
         Ok(self.client()?.client_id())
     }
 
+    /// Number of joints of the server's robot.
     #[getter]
     fn dof(&mut self) -> PyResult<usize> {
         Ok(self.client()?.chain().dof())
     }
 
-    /// Gives control back and releases the iceoryx2 ports; later calls raise `IpcError`.
+    /// Gives control back and releases the shared-memory ports; later calls raise
+    /// :class:`selfmotion.errors.IpcError`.
     fn close(&mut self) {
         if let Some(c) = self.inner.as_mut() {
             let _ = c.release();
@@ -89,10 +106,12 @@ impl PyClient {
         self.inner = None;
     }
 
+    /// The client itself.
     fn __enter__(slf: Py<Self>) -> Py<Self> {
         slf
     }
 
+    /// Closes the client; an exception in the block propagates.
     #[pyo3(signature = (*_args))]
     fn __exit__(&mut self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
         self.close();

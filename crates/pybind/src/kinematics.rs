@@ -3,9 +3,7 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use selfmotion_kinematics::{
-    Chain, DEFAULT_BASE, DEFAULT_TIP, JointGroups, KinematicsState, MAX_GROUPS,
-};
+use selfmotion_kinematics::{Chain, JointGroups, KinematicsState, MAX_GROUPS};
 
 use crate::conv::{array_nd, array1, configurations};
 use crate::errors;
@@ -19,7 +17,11 @@ pub fn default_groups(dof: usize) -> Vec<Vec<usize>> {
     }
 }
 
-/// A kinematic chain (see the stubs for the documented interface).
+/// A kinematic chain: forward kinematics, Jacobians, singular values, null space and the
+/// joint-group vectors. The group vectors keep a continuous sign from one call to the next
+/// (:meth:`reset` forgets it).
+///
+/// Built by :meth:`iiwa7`, :meth:`from_urdf` or :meth:`from_urdf_string`.
 #[pyclass(name = "Kinematics", module = "selfmotion._native")]
 pub struct PyKinematics {
     chain: Chain,
@@ -74,103 +76,133 @@ impl PyKinematics {
 
 #[pymethods]
 impl PyKinematics {
-    /// The embedded KUKA LBR iiwa 7 model.
+    /// The embedded KUKA LBR iiwa 7 (``link_0`` → ``link_ee``), with the thesis' four joint
+    /// groups unless ``groups`` (lists of 0-based joint indices) says otherwise.
+    ///
+    /// Raises:
+    ///     selfmotion.errors.ConfigError: invalid ``groups``.
     #[staticmethod]
     #[pyo3(signature = (groups=None))]
     fn iiwa7(groups: Option<Vec<Vec<usize>>>) -> PyResult<Self> {
         Self::new(Chain::iiwa7(), groups)
     }
 
-    /// A chain from a URDF file, between links `base` and `tip`.
+    /// A chain from a URDF file, between the links ``base`` and ``tip`` (default groups: the
+    /// thesis' for 7 joints, else one per joint).
+    ///
+    /// Raises:
+    ///     selfmotion.errors.ModelError: the file, links or joints cannot be used.
+    ///     selfmotion.errors.ConfigError: invalid ``groups``.
     #[staticmethod]
-    #[pyo3(signature = (path, base=DEFAULT_BASE.to_owned(), tip=DEFAULT_TIP.to_owned(), groups=None))]
+    #[pyo3(signature = (path, base="link_0", tip="link_ee", groups=None))]
     fn from_urdf(
         path: PathBuf,
-        base: String,
-        tip: String,
+        base: &str,
+        tip: &str,
         groups: Option<Vec<Vec<usize>>>,
     ) -> PyResult<Self> {
-        let chain = Chain::from_urdf_file(&path, &base, &tip).map_err(errors::model)?;
+        let chain = Chain::from_urdf_file(&path, base, tip).map_err(errors::model)?;
         Self::new(chain, groups)
     }
 
-    /// A chain from URDF text.
+    /// As :meth:`from_urdf`, from URDF text.
     #[staticmethod]
-    #[pyo3(signature = (urdf, base=DEFAULT_BASE.to_owned(), tip=DEFAULT_TIP.to_owned(), groups=None))]
+    #[pyo3(signature = (urdf, base="link_0", tip="link_ee", groups=None))]
     fn from_urdf_string(
         urdf: &str,
-        base: String,
-        tip: String,
+        base: &str,
+        tip: &str,
         groups: Option<Vec<Vec<usize>>>,
     ) -> PyResult<Self> {
-        let chain = Chain::from_urdf_str(urdf, &base, &tip).map_err(errors::model)?;
+        let chain = Chain::from_urdf_str(urdf, base, tip).map_err(errors::model)?;
         Self::new(chain, groups)
     }
 
+    /// Number of movable joints n.
     #[getter]
     fn dof(&self) -> usize {
         self.chain.dof()
     }
 
+    /// The URDF robot name.
     #[getter]
     fn name(&self) -> &str {
         self.chain.robot_name()
     }
 
+    /// The base link: every pose is in its frame.
     #[getter]
     fn base_link(&self) -> &str {
         self.chain.base_link()
     }
 
+    /// The tip link (the flange).
     #[getter]
     fn tip_link(&self) -> &str {
         self.chain.tip_link()
     }
 
+    /// The movable joints' URDF names, base to tip.
     #[getter]
     fn joint_names(&self) -> Vec<String> {
         self.chain.joints().iter().map(|j| j.name.clone()).collect()
     }
 
+    /// (n,) lower position limits, rad.
     #[getter]
     fn lower<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         array1(py, self.chain.lower())
     }
 
+    /// (n,) upper position limits, rad.
     #[getter]
     fn upper<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         array1(py, self.chain.upper())
     }
 
+    /// (n,) velocity limits, rad/s.
     #[getter]
     fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         array1(py, self.chain.velocity_limits())
     }
 
+    /// (n,) effort limits, N·m (0 where the URDF gives none).
     #[getter]
     fn effort_limits<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         array1(py, self.chain.effort_limits())
     }
 
+    /// The joint groups, 0-based joint indices.
     #[getter]
     fn groups(&self) -> Vec<Vec<usize>> {
         self.groups.clone()
     }
 
+    /// Number of joint groups.
     #[getter]
     fn n_groups(&self) -> usize {
         self.groups.len()
     }
 
+    /// The URDF text the chain was built from.
     #[getter]
     fn urdf(&self) -> &str {
         self.chain.urdf()
     }
 
+    /// (4, 4) homogeneous flange pose in the base frame.
+    ///
+    /// Like every method taking ``q``: ``q`` is one configuration, shape ``(n,)``, or a batch,
+    /// shape ``(m, n)``, of any real dtype (converted to float64; booleans and complex numbers
+    /// raise TypeError, a wrong shape or a non-finite value ValueError). A batch gives the
+    /// results stacked along a first axis of length ``m`` (here ``(m, 4, 4)``), computed in
+    /// order.
     fn fk<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         self.each(py, q, &[4, 4], |s, out| push_pose(out, s.flange()))
     }
 
+    /// (4, 4) pose of every link of the chain after the base, base frame (a batch: one
+    /// ``(m, 4, 4)`` array per link).
     fn link_poses<'py>(
         &mut self,
         py: Python<'py>,
@@ -194,6 +226,8 @@ impl PyKinematics {
             .collect()
     }
 
+    /// (6, n) geometric Jacobian at the flange, base frame, linear rows first (a batch:
+    /// ``(m, 6, n)``).
     fn jacobian<'py>(
         &mut self,
         py: Python<'py>,
@@ -205,6 +239,7 @@ impl PyKinematics {
         })
     }
 
+    /// (3, n) the linear rows of :meth:`jacobian` (a batch: ``(m, 3, n)``).
     fn position_jacobian<'py>(
         &mut self,
         py: Python<'py>,
@@ -216,6 +251,7 @@ impl PyKinematics {
         })
     }
 
+    /// (6,) singular values of the Jacobian, descending (a batch: ``(m, 6)``).
     fn singular_values<'py>(
         &mut self,
         py: Python<'py>,
@@ -227,6 +263,8 @@ impl PyKinematics {
         })
     }
 
+    /// (n, n−3) orthonormal basis of null(J_p) (at a position singularity, n−3 directions of
+    /// the larger null space; a batch: ``(m, n, n−3)``).
     fn nullspace<'py>(
         &mut self,
         py: Python<'py>,
@@ -238,6 +276,9 @@ impl PyKinematics {
         })
     }
 
+    /// (n, n_groups) unit null-space directions that move each group (a zero column where a
+    /// group cannot move with the flange position held). Their signs stay continuous from one
+    /// configuration to the next — along a batch as over successive calls (:meth:`reset`).
     fn group_vectors<'py>(
         &mut self,
         py: Python<'py>,
@@ -253,6 +294,8 @@ impl PyKinematics {
         })
     }
 
+    /// (n_groups,) how much joints outside each group move with its vector, 0..1 (a batch:
+    /// ``(m, n_groups)``).
     fn group_residuals<'py>(
         &mut self,
         py: Python<'py>,
@@ -264,6 +307,7 @@ impl PyKinematics {
         })
     }
 
+    /// Forgets the group vectors' signs (the next call uses the initial sign rule).
     fn reset(&mut self) {
         self.state.reset_group_signs();
     }

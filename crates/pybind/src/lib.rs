@@ -39,8 +39,9 @@ type AccuracyTuple<'py> = (
 /// One message layout: name, type name, size, align, fields (name, offset, size).
 type LayoutTuple = (String, String, usize, usize, Vec<(String, usize, usize)>);
 
-/// Reads an MCAP recording: `({topic: (log_time_ns, {column: values}, {text column: values})},
-/// metadata, truncated)`.
+/// Reads an MCAP recording (only ``topics`` if given): ``({topic: (log times ns, {column:
+/// values}, {text column: values})}, {metadata name: {key: value}}, truncated)``.
+/// :func:`selfmotion.read_log` builds DataFrames of it.
 #[pyfunction]
 #[pyo3(signature = (path, topics=None))]
 fn read_log<'py>(
@@ -67,7 +68,7 @@ fn read_log<'py>(
     Ok((channels, log.metadata, log.truncated))
 }
 
-/// The channels a recording has: `{topic: (schema name, JSON schema)}`.
+/// The channels a recording has: ``{topic: (schema name, JSON schema text)}``.
 #[pyfunction]
 fn recording_schemas() -> BTreeMap<&'static str, (&'static str, String)> {
     selfmotion_server::record::channel_schemas()
@@ -76,7 +77,8 @@ fn recording_schemas() -> BTreeMap<&'static str, (&'static str, String)> {
         .collect()
 }
 
-/// Trajectory accuracy: `(value, barycentres (planes, 3) with NaN rows, errors (planes,), empty)`.
+/// Trajectory accuracy of a (k, 3) path between two points: ``(TA m, barycentres (planes,
+/// 3) with NaN rows for empty planes, per-plane errors (planes,), the empty planes)``.
 #[pyfunction]
 fn trajectory_accuracy<'py>(
     py: Python<'py>,
@@ -111,7 +113,9 @@ fn trajectory_accuracy<'py>(
     ))
 }
 
-/// Completion time, s, or `None` if the path never reaches the end sphere.
+/// Completion time, s: from the last moment the path leaves the start sphere (of
+/// ``radius``) to the first moment it is inside the end sphere; ``None`` if it never gets
+/// there.
 #[pyfunction]
 fn completion_time(
     path: &Bound<'_, PyAny>,
@@ -132,7 +136,8 @@ fn completion_time(
     .map_err(errors::metrics)
 }
 
-/// Work per sampling interval on the hand controller (eq. 16), J.
+/// Work per sampling interval on a hand controller of ``mass`` kg moved along (k, 3)
+/// ``positions`` at ``times`` (the thesis' eq. 16), J.
 #[pyfunction]
 fn effort_samples<'py>(
     py: Python<'py>,
@@ -146,7 +151,8 @@ fn effort_samples<'py>(
     Ok(array1(py, &w))
 }
 
-/// Van der Laan usefulness and satisfaction of nine answers.
+/// Van der Laan ``(usefulness, satisfaction)``, −2..+2, of nine answers coded +2 (the box
+/// next to the left word) … −2 as on the form; items 3, 6 and 8 are mirrored.
 #[pyfunction]
 fn van_der_laan(answers: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
     let (a, _) = floats(answers, "answers", &[Some(9)])?;
@@ -155,7 +161,7 @@ fn van_der_laan(answers: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
     Ok((r.usefulness, r.satisfaction))
 }
 
-/// Layouts of the iceoryx2 messages: `[(name, type_name, size, align, [(field, offset, size)])]`.
+/// [(rust name, iceoryx2 type name, size, align, [(field, offset, size)])].
 #[pyfunction]
 fn message_layouts() -> Vec<LayoutTuple> {
     protocol::layouts()
@@ -175,7 +181,7 @@ fn message_layouts() -> Vec<LayoutTuple> {
         .collect()
 }
 
-/// Status codes: `{name: number}`.
+/// Status names and their wire numbers.
 #[pyfunction]
 fn status_codes() -> BTreeMap<&'static str, u32> {
     selfmotion_server::StatusCode::ALL
@@ -184,8 +190,8 @@ fn status_codes() -> BTreeMap<&'static str, u32> {
         .collect()
 }
 
-/// The thesis' scenario: `{name, description, q_start, start, end, sphere_radius, hand_speed}`
-/// (radians, metres, m/s; `start` is the flange at `q_start` on the iiwa 7).
+/// The thesis' task: name, description, q_start, start, end, sphere_radius, hand_speed
+/// (radians, metres, m/s; ``start`` is the flange at ``q_start`` on the iiwa 7).
 #[pyfunction]
 fn thesis_scenario<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let scenario = selfmotion_server::Scenario::thesis();
@@ -202,6 +208,14 @@ fn thesis_scenario<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("sphere_radius", scenario.sphere_radius)?;
     d.set_item("hand_speed", scenario.hand_speed)?;
     Ok(d)
+}
+
+/// Runs the ``selfmotion`` command line in this process (``argv[0]`` is the program name)
+/// and returns its exit code: the entry point of the ``selfmotion`` console script and of
+/// ``python -m selfmotion``. The real-time loop runs as in the binary, without the GIL.
+#[pyfunction]
+fn main(py: Python<'_>, argv: Vec<std::ffi::OsString>) -> u8 {
+    py.detach(|| selfmotion_server::cli::main(argv))
 }
 
 #[pymodule]
@@ -221,6 +235,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(message_layouts, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(thesis_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(main, m)?)?;
     m.add("IIWA7_URDF", selfmotion_kinematics::IIWA7_URDF)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

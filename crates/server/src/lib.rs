@@ -10,6 +10,8 @@ pub mod wire;
 
 #[cfg(all(feature = "sim", feature = "ipc", feature = "record"))]
 pub mod apps;
+#[cfg(feature = "cli")]
+pub mod cli;
 #[cfg(all(
     feature = "console",
     feature = "sim",

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::common::load_config;
+use super::common::load_config;
 
 /// Smoke-test a running server: publish operator inputs (right clutch pressed, the hand moving
 /// on a 2 cm circle) and report how many were acknowledged and the input → state latency.
@@ -25,9 +25,8 @@ pub struct Args {
 /// Probes and prints the report.
 pub fn run(args: Args) -> Result<(), String> {
     let c = load_config(args.config.as_ref())?;
-    let report =
-        selfmotion_server::apps::probe::probe(&c.services, args.seconds, args.rate, args.client_id)
-            .map_err(|e| e.to_string())?;
+    let report = crate::apps::probe::probe(&c.services, args.seconds, args.rate, args.client_id)
+        .map_err(|e| e.to_string())?;
     println!("{report}");
     Ok(())
 }

@@ -3,12 +3,11 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use selfmotion_server::config::{BackendKind, ServerConfig};
+use crate::config::{BackendKind, ServerConfig};
 
 /// Parses a backend name for clap (the library has no clap).
 pub fn backend(s: &str) -> Result<BackendKind, String> {
-    s.parse()
-        .map_err(|e: selfmotion_server::ConfigError| e.to_string())
+    s.parse().map_err(|e: crate::ConfigError| e.to_string())
 }
 
 /// Reads `--config FILE`, or the defaults.
@@ -46,18 +45,15 @@ pub struct ConsoleArgs {
 
 impl ConsoleArgs {
     /// Starts the gateway on its own threads and prints the URL to open.
-    pub fn start(
-        &self,
-        config: &ServerConfig,
-    ) -> Result<selfmotion_server::console::Console, String> {
-        let options = selfmotion_server::console::ConsoleOptions {
+    pub fn start(&self, config: &ServerConfig) -> Result<crate::console::Console, String> {
+        let options = crate::console::ConsoleOptions {
             bind: self.bind,
             web: self.web.clone(),
             token: self.token.clone(),
             ..Default::default()
         };
-        let console = selfmotion_server::console::Console::spawn(config, &options)
-            .map_err(|e| e.to_string())?;
+        let console =
+            crate::console::Console::spawn(config, &options).map_err(|e| e.to_string())?;
         println!("console: open {}", console.url());
         Ok(console)
     }

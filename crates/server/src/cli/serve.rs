@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use selfmotion_server::apps::serve::ServeOptions;
-use selfmotion_server::config::BackendKind;
+use crate::apps::serve::ServeOptions;
+use crate::config::BackendKind;
 
-use crate::common::{ConsoleArgs, backend, duration, load_config};
+use super::common::{ConsoleArgs, backend, duration, load_config};
 
 /// Run the control loop over iceoryx2 until SIGINT/SIGTERM.
 #[derive(clap::Args)]
@@ -66,9 +66,8 @@ pub fn run(args: Args) -> Result<Outcome, String> {
     {
         options = options.foxglove(addr);
     }
-    let summary =
-        selfmotion_server::apps::serve::serve_with(&c, &options, |line| println!("{line}"))
-            .map_err(|e| e.to_string())?;
+    let summary = crate::apps::serve::serve_with(&c, &options, |line| println!("{line}"))
+        .map_err(|e| e.to_string())?;
     println!(
         "stopped after {} cycles: {} overruns, {} late cycles, {} stalls, {} inputs from {} clients",
         summary.cycles,

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::common::{ConsoleArgs, duration, load_config};
+use super::common::{ConsoleArgs, duration, load_config};
 
 /// Serve the operator console (the WebXR/desktop page and its WebSocket gateway) for a server
 /// running on the same machine.
@@ -28,13 +28,11 @@ pub fn run(args: Args) -> Result<(), String> {
         c.services.input
     );
     // Only SIGINT and SIGTERM stop the gateway; other signals are ignored.
-    selfmotion_server::apps::signals::handle_termination();
+    crate::apps::signals::handle_termination();
     let start = std::time::Instant::now();
     loop {
         std::thread::sleep(std::time::Duration::from_millis(50));
-        if selfmotion_server::apps::signals::stop_requested()
-            || max.is_some_and(|m| start.elapsed() >= m)
-        {
+        if crate::apps::signals::stop_requested() || max.is_some_and(|m| start.elapsed() >= m) {
             println!("console stopped");
             return Ok(());
         }

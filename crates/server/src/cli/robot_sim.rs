@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use selfmotion_server::config::BackendKind;
+use crate::config::BackendKind;
 
-use crate::common::{backend, duration, load_config};
+use super::common::{backend, duration, load_config};
 
 /// Run a simulated robot as a separate process for `serve --backend external`: it reads the
 /// joint command service and publishes the joint state.
@@ -30,8 +30,7 @@ pub fn run(args: Args) -> Result<(), String> {
         "robot-sim: {} arm on `{}` → `{}`",
         c.backend, c.services.joint_command, c.services.joint_state
     );
-    let periods =
-        selfmotion_server::apps::robot_sim::robot_sim(&c, max).map_err(|e| e.to_string())?;
+    let periods = crate::apps::robot_sim::robot_sim(&c, max).map_err(|e| e.to_string())?;
     println!("robot-sim stopped after {periods} periods");
     Ok(())
 }

@@ -2,11 +2,11 @@
 
 use std::path::PathBuf;
 
-use selfmotion_server::apps::fri_sim::{FriSimOptions, fri_sim};
-use selfmotion_server::config::BackendKind;
-use selfmotion_server::robot::fri::Framing;
+use crate::apps::fri_sim::{FriSimOptions, fri_sim};
+use crate::config::BackendKind;
+use crate::robot::fri::Framing;
 
-use crate::common::{backend, duration, load_config};
+use super::common::{backend, duration, load_config};
 
 /// Run a simulated KUKA controller (the robot side of FRI over UDP) for `serve --backend fri`:
 /// its session state machine, connection quality from the client's replies, injected loss,

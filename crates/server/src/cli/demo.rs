@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use selfmotion_server::config::BackendKind;
+use crate::config::BackendKind;
 
-use crate::common::{backend, load_config};
+use super::common::{backend, load_config};
 
 /// Run the thesis scenario twice on the simulated arm (end-effector only; with the null-space adjustment).
 #[derive(clap::Args)]
@@ -29,8 +29,8 @@ pub fn run(args: Args) -> Result<(), String> {
     if let Some(b) = args.backend {
         c.backend = b;
     }
-    let summary = selfmotion_server::apps::demo::run_demo(&c, args.record.as_deref())
-        .map_err(|e| e.to_string())?;
+    let summary =
+        crate::apps::demo::run_demo(&c, args.record.as_deref()).map_err(|e| e.to_string())?;
     if args.json {
         println!(
             "{}",

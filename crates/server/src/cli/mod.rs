@@ -1,5 +1,6 @@
-//! `selfmotion`: the teleoperation server's command line. One file per subcommand; this file
-//! alone maps their outcomes to exit codes:
+//! The `selfmotion` command line: one file per subcommand; this file alone maps their outcomes
+//! to exit codes. The `selfmotion` binary and the Python package's `selfmotion` console script
+//! (`selfmotion._native.main`) both run [`main`]:
 //!
 //! | code | meaning |
 //! |---|---|
@@ -17,7 +18,7 @@ mod probe;
 mod robot_sim;
 mod serve;
 
-use std::process::ExitCode;
+use std::ffi::OsString;
 
 use clap::{Parser, Subcommand};
 
@@ -43,12 +44,32 @@ enum Command {
     Info(info::Args),
 }
 
-fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+/// Runs the command line on `args` (the first is the program name, as in `std::env::args_os`)
+/// and returns the exit code; messages go to stdout and stderr.
+///
+/// ```
+/// // `--version` prints and succeeds without doing anything else.
+/// assert_eq!(selfmotion_server::cli::main(["selfmotion", "--version"]), 0);
+/// assert_eq!(selfmotion_server::cli::main(["selfmotion", "no-such-command"]), 2);
+/// ```
+pub fn main<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version are "errors" to clap that exit with 0.
+            let _ = e.print();
+            return u8::try_from(e.exit_code()).unwrap_or(2);
+        }
+    };
+    let result = match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Serve(args) => match serve::run(args) {
             Ok(serve::Outcome::Done) => Ok(()),
-            Ok(serve::Outcome::RecordingFailed) => return ExitCode::from(3),
+            Ok(serve::Outcome::RecordingFailed) => return 3,
             Err(e) => Err(e),
         },
         Command::Console(args) => console::run(args),
@@ -58,10 +79,10 @@ fn main() -> ExitCode {
         Command::Info(args) => info::run(args),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => 0,
         Err(e) => {
             eprintln!("selfmotion: {e}");
-            ExitCode::FAILURE
+            1
         }
     }
 }
