@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import ssl
 import subprocess
 from pathlib import Path
 
@@ -59,10 +60,23 @@ class ConsoleServer:
     """`selfmotion serve --console` on unique services and a free port (a context manager)."""
 
     def __init__(
-        self, tmp: Path, q_start_deg: list[float] | None = None, bind: str = "127.0.0.1", port: int | None = None
+        self,
+        tmp: Path,
+        q_start_deg: list[float] | None = None,
+        bind: str = "127.0.0.1",
+        port: int | None = None,
+        tls: bool = False,
+        config_home: Path | None = None,
     ) -> None:
+        """`tls`: `--tls`, the certificate generated in (or reused from) `config_home`
+        (default: a directory of this test) instead of the user's configuration directory."""
         import time as _time
 
+        self.tls = tls
+        self.cert_path: Path | None = None
+        self.fingerprint = ""
+        self.spki_pin = ""
+        self.cert_generated = False
         self.port = port if port is not None else free_port()
         prefix = f"console-{os.getpid()}-{tmp.name}-{self.port}"
         text = server_config(prefix)
@@ -70,12 +84,16 @@ class ConsoleServer:
             text += "[robot]\nq_start_deg = [" + ", ".join(str(v) for v in q_start_deg) + "]\n"
         self.config = tmp / f"console-{self.port}.toml"
         self.config.write_text(text)
+        env = dict(os.environ)
+        env["XDG_CONFIG_HOME"] = str(config_home or tmp / "config")
         self.proc = subprocess.Popen(
             [str(selfmotion_binary()), "serve", "--config", str(self.config), "--duration", "120",
-             "--console", "--bind", f"{bind}:{self.port}", "--web", str(ROOT / "web" / "dist")],
+             "--console", "--bind", f"{bind}:{self.port}", "--web", str(ROOT / "web" / "dist")]
+            + (["--tls"] if tls else []),
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
+            env=env,
         )
         self.url = ""
         seen = []
@@ -86,6 +104,15 @@ class ConsoleServer:
             if not line:
                 break
             seen.append(line)
+            if line.startswith("console: certificate /"):
+                # console: certificate PATH (generated|kept), SHA-256 AA:BB:…
+                where, fingerprint = line.split(", SHA-256 ", 1)
+                path, origin = where[len("console: certificate "):].rsplit(" (", 1)
+                self.cert_path = Path(path)
+                self.cert_generated = origin.startswith("generated")
+                self.fingerprint = fingerprint.strip()
+            if line.startswith("console: certificate public key pin (sha256/base64) "):
+                self.spki_pin = line.rsplit(" ", 1)[1].strip()
             if line.startswith("console: open "):
                 self.url = line.split("console: open ", 1)[1].strip()
                 break
@@ -108,7 +135,7 @@ class ConsoleServer:
 
         query = f"?token={self.token}" if self.token else ""
         deadline = _time.monotonic() + timeout
-        with connect(self.ws + query, open_timeout=5) as ws:
+        with connect(self.ws + query, open_timeout=5, ssl=self.ssl_context()) as ws:
             while _time.monotonic() < deadline:
                 msg = json.loads(ws.recv(timeout=max(0.01, deadline - _time.monotonic())))
                 if msg["type"] == "state":
@@ -117,11 +144,18 @@ class ConsoleServer:
 
     @property
     def http(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
+        return f"{'https' if self.tls else 'http'}://127.0.0.1:{self.port}"
 
     @property
     def ws(self) -> str:
-        return f"ws://127.0.0.1:{self.port}/ws"
+        return f"{'wss' if self.tls else 'ws'}://127.0.0.1:{self.port}/ws"
+
+    def ssl_context(self) -> ssl.SSLContext | None:
+        """A client context that trusts exactly the gateway's certificate (hostnames checked)."""
+        if not self.tls:
+            return None
+        assert self.cert_path is not None, "the server printed no certificate"
+        return ssl.create_default_context(cafile=str(self.cert_path))
 
     def close(self) -> None:
         self.proc.terminate()

@@ -204,3 +204,50 @@ def test_a_controller_silent_longer_than_the_input_timeout_loses_control_to_anot
             first.send(json.dumps({"type": "input", "seq": 11, "right": HAND, "left": None, "group": None}))
             assert error_code(first) == "not_controller"
         first.close()
+
+
+def test_tls_serves_https_and_wss_with_a_kept_certificate_and_the_token_on_every_resource(
+    tmp_path: Path,
+) -> None:
+    import http.client
+    import ssl
+    import urllib.error
+    import urllib.request
+
+    home = tmp_path / "config-home"
+    with ConsoleServer(tmp_path, bind="0.0.0.0", tls=True, config_home=home) as srv:
+        assert srv.cert_generated and srv.cert_path == home / "selfmotion" / "console-cert.pem"
+        assert srv.url.startswith("https://") and srv.token
+        assert len(srv.fingerprint.split(":")) == 32 and srv.spki_pin
+        ctx = srv.ssl_context()
+        assert ctx is not None
+        # The certificate verifies as it is (hostname 127.0.0.1 included), and every resource
+        # is refused without the token.
+        for path in ("/", "/main.js", "/main.js.map", "/style.css", "/robot.urdf"):
+            with pytest.raises(urllib.error.HTTPError) as e:
+                urllib.request.urlopen(srv.http + path, context=ctx)
+            assert e.value.code == 401, path
+        with urllib.request.urlopen(f"{srv.http}/?token={srv.token}", context=ctx) as r:
+            assert "selfmotion console" in r.read().decode()
+            cookie = r.headers["Set-Cookie"]
+        assert cookie.startswith(f"selfmotion_token={srv.token};") and "Secure" in cookie and "HttpOnly" in cookie
+        request = urllib.request.Request(srv.http + "/robot.urdf", headers={"Cookie": cookie.split(";")[0]})
+        with urllib.request.urlopen(request, context=ctx) as r:
+            assert "<robot" in r.read().decode()
+        with pytest.raises(InvalidStatus) as ws_refused:
+            connect(srv.ws, open_timeout=5, ssl=ctx)
+        assert ws_refused.value.response.status_code == 401
+        with connect(f"{srv.ws}?token={srv.token}", open_timeout=5, ssl=ctx) as ws:
+            assert frames(ws, "welcome")["type"] == "welcome"
+            assert frames(ws, "state")["type"] == "state"
+        # Plain HTTP on the TLS port is not served (a TLS alert is no HTTP answer).
+        with pytest.raises((urllib.error.URLError, OSError, http.client.HTTPException)):
+            urllib.request.urlopen(f"http://127.0.0.1:{srv.port}/?token={srv.token}", timeout=3).read()
+        # A client that does not trust the certificate refuses it.
+        with pytest.raises(urllib.error.URLError) as untrusted:
+            urllib.request.urlopen(f"{srv.http}/?token={srv.token}", context=ssl.create_default_context())
+        assert isinstance(untrusted.value.reason, ssl.SSLCertVerificationError)
+        fingerprint = srv.fingerprint
+    # The next start keeps the certificate: a headset accepts it once.
+    with ConsoleServer(tmp_path, bind="0.0.0.0", tls=True, config_home=home) as again:
+        assert not again.cert_generated and again.fingerprint == fingerprint

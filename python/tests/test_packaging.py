@@ -84,7 +84,8 @@ def test_the_wheel_is_abi3_for_python_3_10_on_and_carries_the_page(artifacts: di
     names = zipfile.ZipFile(wheel).namelist()
     assert "selfmotion/web/index.html" in names and "selfmotion/_native.pyi" in names
     entry_points = next(n for n in names if n.endswith("entry_points.txt"))
-    assert "selfmotion = selfmotion.__main__:entry" in zipfile.ZipFile(wheel).read(entry_points).decode()
+    scripts = zipfile.ZipFile(wheel).read(entry_points).decode().replace(" ", "")
+    assert "selfmotion=selfmotion.__main__:entry" in scripts, scripts
 
 
 def test_the_sdist_carries_every_file_the_crates_compile_in(artifacts: dict[str, Path]) -> None:

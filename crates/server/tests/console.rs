@@ -90,6 +90,7 @@ fn web_dir() -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("index.html"), "<title>selfmotion console</title>").unwrap();
     std::fs::write(dir.join("main.js"), "console.log(1)").unwrap();
+    std::fs::write(dir.join("main.js.map"), "{\"version\":3}").unwrap();
     dir
 }
 
@@ -102,7 +103,9 @@ fn isolated_config(tag: &str) -> ServerConfig {
     c
 }
 
+/// Sends one raw request (asking the server to close after it) and reads the whole answer.
 fn get(addr: SocketAddr, request: &str) -> String {
+    let request = request.replacen("\r\n", "\r\nConnection: close\r\n", 1);
     let mut s = TcpStream::connect(addr).unwrap();
     s.write_all(request.as_bytes()).unwrap();
     let mut out = String::new();
@@ -143,6 +146,82 @@ fn gateway_serves_the_page_and_refuses_traversal() {
         "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n\r\n",
     );
     assert!(post.starts_with("HTTP/1.1 405"));
+}
+
+#[test]
+fn off_localhost_the_token_guards_every_resource() {
+    let console = Console::spawn(
+        &isolated_config("guard"),
+        &ConsoleOptions {
+            bind: "0.0.0.0:0".parse().unwrap(),
+            web: Some(web_dir()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let token = console.token().expect("generated").to_owned();
+    let addr: SocketAddr = format!("127.0.0.1:{}", console.addr().port())
+        .parse()
+        .unwrap();
+    let upgrade = "Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n";
+    for path in [
+        "/",
+        "/index.html",
+        "/main.js",
+        "/main.js.map",
+        "/robot.urdf",
+    ] {
+        let bare = get(addr, &format!("GET {path} HTTP/1.1\r\nHost: x\r\n\r\n"));
+        assert!(bare.starts_with("HTTP/1.1 401"), "{path}: {bare:.60}");
+        let first = if token.starts_with('0') { '1' } else { '0' };
+        let wrong = get(
+            addr,
+            &format!(
+                "GET {path}?token={first}{} HTTP/1.1\r\nHost: x\r\n\r\n",
+                &token[1..]
+            ),
+        );
+        assert!(wrong.starts_with("HTTP/1.1 401"), "{path}: {wrong:.60}");
+        let queried = get(
+            addr,
+            &format!("GET {path}?token={token} HTTP/1.1\r\nHost: x\r\n\r\n"),
+        );
+        assert!(queried.starts_with("HTTP/1.1 200"), "{path}: {queried:.60}");
+        assert!(
+            queried.contains(&format!(
+                "set-cookie: selfmotion_token={token}; Path=/; HttpOnly"
+            )),
+            "{queried:.400}"
+        );
+        let cookie = get(
+            addr,
+            &format!(
+                "GET {path} HTTP/1.1\r\nHost: x\r\nCookie: a=b; selfmotion_token={token}\r\n\r\n"
+            ),
+        );
+        assert!(cookie.starts_with("HTTP/1.1 200"), "{path}: {cookie:.60}");
+        let bad_cookie = get(
+            addr,
+            &format!("GET {path} HTTP/1.1\r\nHost: x\r\nCookie: selfmotion_token=nope\r\n\r\n"),
+        );
+        assert!(
+            bad_cookie.starts_with("HTTP/1.1 401"),
+            "{path}: {bad_cookie:.60}"
+        );
+    }
+    // The WebSocket upgrade too, before any handshake.
+    let ws = get(
+        addr,
+        &format!("GET /ws HTTP/1.1\r\nHost: x\r\n{upgrade}\r\n"),
+    );
+    assert!(ws.starts_with("HTTP/1.1 401"), "{ws:.60}");
+    // A request head over 8 KiB is refused without reaching a handler.
+    let huge = format!(
+        "GET /?token={token} HTTP/1.1\r\nHost: x\r\nX-Pad: {}\r\n\r\n",
+        "a".repeat(10_000)
+    );
+    let refused = get(addr, &huge);
+    assert!(refused.starts_with("HTTP/1.1 431"), "{refused:.60}");
 }
 
 #[test]

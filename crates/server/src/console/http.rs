@@ -1,164 +1,186 @@
-//! The gateway's HTTP side: peeking at a request head (to tell WebSocket upgrades from page
-//! requests without consuming them) and serving the page's static files and the robot's URDF.
+//! The gateway's HTTP side, on axum: the page's static files (tower-http's `ServeDir`, which
+//! refuses paths that leave the directory), the robot's URDF, the WebSocket at `/ws`, and in
+//! front of all of them the token guard. Connections are served by hyper (HTTP/1.1 with
+//! upgrades) over plain TCP or rustls.
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::sync::Arc;
+use std::time::Duration;
 
-/// Longest request head accepted, bytes.
+use axum::Router;
+use axum::extract::ws::WebSocketUpgrade;
+use axum::extract::{Query, Request, State};
+use axum::http::header::{CACHE_CONTROL, CONTENT_TYPE, COOKIE, SET_COOKIE, X_CONTENT_TYPE_OPTIONS};
+use axum::http::{HeaderMap, HeaderValue, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::service::TowerToHyperService;
+use serde::Deserialize;
+use tokio::io::{AsyncRead, AsyncWrite};
+use tokio_rustls::TlsAcceptor;
+use tower_http::services::ServeDir;
+use tower_http::set_header::SetResponseHeaderLayer;
+
+use super::hub::Hub;
+use super::page;
+
+/// Longest request head accepted, bytes (hyper's smallest read buffer limit).
 pub const MAX_HEAD: usize = 8192;
 
-/// A request head, read without consuming it from the socket.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Head {
-    /// `GET`, `HEAD`, …
-    pub method: String,
-    /// The path without the query.
-    pub path: String,
-    /// The query string (after `?`), possibly empty.
-    pub query: String,
-    /// Whether it asks for a WebSocket upgrade.
-    pub websocket: bool,
-    /// Length of the head in bytes (including the blank line).
-    pub len: usize,
+/// Largest WebSocket message or frame accepted, bytes (the page's own messages are far
+/// smaller: [`super::MAX_MESSAGE_BYTES`]).
+pub const MAX_WEBSOCKET_MESSAGE: usize = 64 * 1024;
+
+/// The cookie that carries the token to the page's own requests (scripts, URDF, source map)
+/// once the page was opened with `?token=`.
+pub const TOKEN_COOKIE: &str = "selfmotion_token";
+
+/// A request head, or a TLS handshake, must arrive within this.
+pub const HEAD_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What every request handler shares.
+#[derive(Clone)]
+pub(super) struct Gateway {
+    pub hub: Arc<Hub>,
+    pub welcome: Arc<serde_json::Value>,
+    pub urdf: Arc<str>,
+    pub groups: usize,
+    /// Required on every request when set (off localhost, or given).
+    pub token: Option<Arc<str>>,
+    /// Served over TLS (the token cookie is then `Secure`).
+    pub secure: bool,
 }
 
-/// Peeks at the request head (waiting up to `timeout` for all of it).
-pub fn peek_head(stream: &TcpStream, timeout: Duration) -> Option<Head> {
-    let start = Instant::now();
-    let mut buf = vec![0u8; MAX_HEAD];
-    stream
-        .set_read_timeout(Some(Duration::from_millis(50)))
-        .ok()?;
-    loop {
-        let n = match stream.peek(&mut buf) {
-            Ok(0) => return None,
-            Ok(n) => n,
-            Err(e)
-                if e.kind() == std::io::ErrorKind::WouldBlock
-                    || e.kind() == std::io::ErrorKind::TimedOut =>
-            {
-                0
-            }
-            Err(_) => return None,
-        };
-        if let Some(end) = buf[..n].windows(4).position(|w| w == b"\r\n\r\n") {
-            return parse_head(&buf[..end + 4]);
-        }
-        if n == MAX_HEAD || start.elapsed() > timeout {
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(2));
+/// The routes: `/ws`, `/robot.urdf`, the page's files; every one behind the token guard.
+pub(super) fn router(gateway: Gateway, web: &std::path::Path) -> Router {
+    Router::new()
+        .route("/ws", get(websocket))
+        .route("/robot.urdf", get(urdf))
+        .fallback_service(ServeDir::new(web))
+        .layer(middleware::from_fn_with_state(gateway.clone(), guard))
+        .layer(SetResponseHeaderLayer::overriding(
+            CACHE_CONTROL,
+            HeaderValue::from_static("no-cache"),
+        ))
+        .layer(SetResponseHeaderLayer::overriding(
+            X_CONTENT_TYPE_OPTIONS,
+            HeaderValue::from_static("nosniff"),
+        ))
+        .with_state(gateway)
+}
+
+#[derive(Deserialize)]
+struct TokenQuery {
+    token: Option<String>,
+}
+
+/// Refuses every request without the token (as `?token=`, percent-decoded, or the cookie the
+/// page gets with its first authorised response).
+async fn guard(State(gateway): State<Gateway>, request: Request, next: Next) -> Response {
+    let Some(token) = gateway.token.as_deref() else {
+        return next.run(request).await;
+    };
+    let by_query = Query::<TokenQuery>::try_from_uri(request.uri())
+        .ok()
+        .and_then(|q| q.0.token)
+        .is_some_and(|given| constant_time_eq(&given, token));
+    let by_cookie =
+        cookie(request.headers(), TOKEN_COOKIE).is_some_and(|c| constant_time_eq(c, token));
+    if !(by_query || by_cookie) {
+        return (StatusCode::UNAUTHORIZED, "a valid ?token= is required").into_response();
     }
+    let mut response = next.run(request).await;
+    if by_query && !by_cookie {
+        let secure = if gateway.secure { "; Secure" } else { "" };
+        if let Ok(value) = HeaderValue::from_str(&format!(
+            "{TOKEN_COOKIE}={token}; Path=/; HttpOnly; SameSite=Strict{secure}"
+        )) {
+            response.headers_mut().append(SET_COOKIE, value);
+        }
+    }
+    response
 }
 
-fn parse_head(bytes: &[u8]) -> Option<Head> {
-    let text = std::str::from_utf8(bytes).ok()?;
-    let mut lines = text.split("\r\n");
-    let mut first = lines.next()?.split(' ');
-    let method = first.next()?.to_owned();
-    let target = first.next()?;
-    let (path, query) = target.split_once('?').unwrap_or((target, ""));
-    let websocket = lines.any(|l| {
-        let l = l.to_ascii_lowercase();
-        l.starts_with("upgrade:") && l.contains("websocket")
-    });
-    Some(Head {
-        method,
-        path: path.to_owned(),
-        query: query.to_owned(),
-        websocket,
-        len: bytes.len(),
-    })
-}
-
-/// The value of `key` in a query string (no percent-decoding beyond what tokens need: none).
-pub fn query_value<'a>(query: &'a str, key: &str) -> Option<&'a str> {
-    query
-        .split('&')
-        .filter_map(|kv| kv.split_once('='))
-        .find(|(k, _)| *k == key)
+/// The value of cookie `name` in the request's `Cookie` headers.
+pub fn cookie<'a>(headers: &'a HeaderMap, name: &str) -> Option<&'a str> {
+    headers
+        .get_all(COOKIE)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(';'))
+        .filter_map(|kv| kv.trim().split_once('='))
+        .find(|(k, _)| *k == name)
         .map(|(_, v)| v)
 }
 
-fn content_type(path: &Path) -> &'static str {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("html") => "text/html; charset=utf-8",
-        Some("js") => "text/javascript; charset=utf-8",
-        Some("css") => "text/css; charset=utf-8",
-        Some("json") | Some("map") => "application/json",
-        Some("png") => "image/png",
-        Some("svg") => "image/svg+xml",
-        Some("urdf") | Some("xml") => "application/xml",
-        _ => "application/octet-stream",
+/// Compares without an early exit (the time does not tell how much of a guess was right).
+pub fn constant_time_eq(a: &str, b: &str) -> bool {
+    a.len() == b.len()
+        && a.bytes()
+            .zip(b.bytes())
+            .fold(0u8, |acc, (x, y)| acc | (x ^ y))
+            == 0
+}
+
+async fn urdf(State(gateway): State<Gateway>) -> Response {
+    (
+        [(CONTENT_TYPE, "application/xml")],
+        gateway.urdf.to_string(),
+    )
+        .into_response()
+}
+
+async fn websocket(State(gateway): State<Gateway>, upgrade: WebSocketUpgrade) -> Response {
+    upgrade
+        .max_message_size(MAX_WEBSOCKET_MESSAGE)
+        .max_frame_size(MAX_WEBSOCKET_MESSAGE)
+        .on_upgrade(move |ws| page::session(ws, gateway.hub, gateway.welcome, gateway.groups))
+}
+
+/// Accepts connections for ever: each on a task of its own, through TLS when `tls` is set.
+pub(super) async fn serve(
+    listener: tokio::net::TcpListener,
+    app: Router,
+    tls: Option<TlsAcceptor>,
+) {
+    loop {
+        let tcp = match listener.accept().await {
+            Ok((tcp, _)) => tcp,
+            Err(_) => {
+                // Out of file descriptors or similar: do not spin.
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                continue;
+            }
+        };
+        let _ = tcp.set_nodelay(true);
+        let app = app.clone();
+        let tls = tls.clone();
+        tokio::spawn(async move {
+            match tls {
+                None => connection(tcp, app).await,
+                Some(acceptor) => {
+                    if let Ok(Ok(stream)) =
+                        tokio::time::timeout(HEAD_TIMEOUT, acceptor.accept(tcp)).await
+                    {
+                        connection(stream, app).await;
+                    }
+                }
+            }
+        });
     }
 }
 
-/// Maps a request path to a file under `root`, refusing anything that could leave it.
-pub fn resolve(root: &Path, path: &str) -> Option<PathBuf> {
-    let rel = path.trim_start_matches('/');
-    let rel = if rel.is_empty() { "index.html" } else { rel };
-    let safe = rel.split('/').all(|seg| {
-        !seg.is_empty()
-            && seg != "."
-            && seg != ".."
-            && seg
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
-    });
-    safe.then(|| root.join(rel))
-}
-
-/// Writes a whole response and closes the connection.
-pub fn respond(mut stream: TcpStream, status: &str, kind: &str, body: &[u8], head_only: bool) {
-    let header = format!(
-        "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
-        body.len()
-    );
-    let _ = stream.write_all(header.as_bytes());
-    if !head_only {
-        let _ = stream.write_all(body);
-    }
-    let _ = stream.flush();
-}
-
-/// Serves one page request: `/robot.urdf` from memory, everything else from `root`.
-pub fn serve_request(mut stream: TcpStream, head: &Head, root: &Path, urdf: &str) {
-    // Consume the head we peeked at.
-    let mut sink = vec![0u8; head.len];
-    if stream.read_exact(&mut sink).is_err() {
-        return;
-    }
-    let head_only = head.method == "HEAD";
-    if head.method != "GET" && !head_only {
-        respond(
-            stream,
-            "405 Method Not Allowed",
-            "text/plain",
-            b"only GET",
-            false,
-        );
-        return;
-    }
-    if head.path == "/robot.urdf" {
-        respond(
-            stream,
-            "200 OK",
-            "application/xml",
-            urdf.as_bytes(),
-            head_only,
-        );
-        return;
-    }
-    match resolve(root, &head.path).and_then(|p| std::fs::read(&p).ok().map(|b| (p, b))) {
-        Some((p, body)) => respond(stream, "200 OK", content_type(&p), &body, head_only),
-        None => respond(
-            stream,
-            "404 Not Found",
-            "text/plain",
-            b"not found",
-            head_only,
-        ),
-    }
+/// Serves one connection: HTTP/1.1, a bounded head read within [`HEAD_TIMEOUT`], upgrades.
+async fn connection<S>(stream: S, app: Router)
+where
+    S: AsyncRead + AsyncWrite + Unpin + Send + 'static,
+{
+    let _ = hyper::server::conn::http1::Builder::new()
+        .max_buf_size(MAX_HEAD)
+        .timer(TokioTimer::new())
+        .header_read_timeout(HEAD_TIMEOUT)
+        .serve_connection(TokioIo::new(stream), TowerToHyperService::new(app))
+        .with_upgrades()
+        .await;
 }

@@ -1,5 +1,6 @@
-//! Control arbitration, shared by the page threads and the relay: who controls, who watches,
-//! and the channel inputs take to the relay. Never touched by the control loop.
+//! Control arbitration, shared by the page sessions and the relay: who controls, the channel
+//! inputs take to the relay and the newest state for every page. Never touched by the control
+//! loop.
 
 use std::sync::atomic::{AtomicBool, AtomicU64};
 use std::sync::mpsc::Sender;
@@ -23,12 +24,13 @@ pub(super) struct Controller {
     pub last_input: Instant,
 }
 
-/// Shared between connection threads and the relay (never touched by the control loop).
+/// Shared between the page sessions and the relay (never touched by the control loop).
 pub(super) struct Hub {
     pub controller: Mutex<Option<Controller>>,
     /// A controller silent for longer than this loses control to a page that asks for it.
     pub lease: Duration,
-    pub watchers: Mutex<Vec<(u64, Sender<Outbound>)>>,
+    /// The newest state message; every page session sends the latest one it has not sent.
+    pub states: tokio::sync::watch::Sender<Option<Outbound>>,
     pub input: Mutex<Sender<RelayInput>>,
     pub next_id: AtomicU64,
     pub server_up: AtomicBool,
@@ -38,6 +40,11 @@ impl Hub {
     /// The controlling page's id.
     pub fn controller_id(&self) -> Option<u64> {
         self.controller.lock().expect("hub lock").map(|c| c.id)
+    }
+
+    /// Hands a message to the relay (which outlives every session while the gateway runs).
+    pub fn relay(&self, message: RelayInput) {
+        let _ = self.input.lock().expect("hub lock").send(message);
     }
 }
 

@@ -1,10 +1,15 @@
 //! The operator console's gateway (`selfmotion console`, `selfmotion serve --console`): serves
 //! the WebXR page (`web/dist`) and a WebSocket that relays operator input to the server's iceoryx2
 //! input service and state/feedback back to the pages. It is an ordinary iceoryx2 client on its
-//! own threads, so the control loop's timing does not depend on it.
+//! own threads (a relay thread and a two-worker tokio runtime for axum), so the control loop's
+//! timing does not depend on it.
 //!
 //! - Binds to localhost by default; binding elsewhere requires an access token (generated unless
-//!   given), which pages pass as `?token=`.
+//!   given) on every request — page, scripts, source map, URDF and WebSocket: pages pass it as
+//!   `?token=` and get it back as an `HttpOnly` cookie for the page's own requests.
+//! - HTTPS and WSS with [`ConsoleOptions::tls`] (WebXR needs a secure context off localhost):
+//!   a generated self-signed certificate kept in the user's configuration directory, or the
+//!   user's own ([`tls`]).
 //! - One page holds control at a time (the first to ask); others watch. A dropped or released
 //!   controller sends one input with both hands released, so the arm holds at once (the server's
 //!   input timeout would hold it anyway).
@@ -15,13 +20,14 @@
 //! - Malformed, oversized, binary or out-of-order messages are answered with an error message and
 //!   never reach the server.
 
-mod http;
+pub mod http;
 mod hub;
 pub mod messages;
 mod page;
 mod relay;
+pub mod tls;
 
-use std::net::{SocketAddr, TcpListener};
+use std::net::{IpAddr, SocketAddr, TcpListener};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicU64;
 use std::sync::mpsc::channel;
@@ -39,9 +45,9 @@ use crate::core::status::StatusCode;
 use crate::study::scenario::Scenario;
 use hub::Hub;
 pub use messages::{MAX_MESSAGE_BYTES, MessageError, PageInput, PageMessage, Role};
-use page::connection;
 use relay::relay;
 pub use relay::{KEEPALIVE_FOR, KEEPALIVE_PERIOD};
+pub use tls::{CertificateSource, Tls, TlsError};
 
 /// Where the page is looked for when no directory is given: `$SELFMOTION_WEB`, then `web/dist`
 /// next to the workspace the binary was built in, then `./web/dist`.
@@ -85,6 +91,12 @@ pub enum ConsoleError {
     /// No randomness for a token.
     #[error("cannot generate an access token: {0}")]
     Token(std::io::Error),
+    /// The certificate cannot be loaded or generated.
+    #[error("TLS: {0}")]
+    Tls(#[from] TlsError),
+    /// The gateway's threads cannot be started.
+    #[error("cannot start the gateway's threads: {0}")]
+    Runtime(std::io::Error),
 }
 
 /// Gateway settings.
@@ -99,6 +111,8 @@ pub struct ConsoleOptions {
     pub token: Option<String>,
     /// State messages per second to watchers (the controller also gets one per acknowledged input).
     pub rate_hz: f64,
+    /// Serve HTTPS and WSS with this certificate (`None`: plain HTTP and WS).
+    pub tls: Option<CertificateSource>,
 }
 
 impl Default for ConsoleOptions {
@@ -108,16 +122,19 @@ impl Default for ConsoleOptions {
             web: None,
             token: None,
             rate_hz: 60.0,
+            tls: None,
         }
     }
 }
 
-/// A running gateway.
+/// A running gateway (it stops when dropped).
 #[derive(Debug)]
 pub struct Console {
     addr: SocketAddr,
     token: Option<String>,
-    _accept: JoinHandle<()>,
+    tls: Option<Tls>,
+    host: Option<IpAddr>,
+    _runtime: tokio::runtime::Runtime,
     _relay: JoinHandle<()>,
 }
 
@@ -132,16 +149,22 @@ impl Console {
         self.token.as_deref()
     }
 
-    /// The URL to open.
+    /// The TLS side: the certificate's fingerprint and file (`None` for plain HTTP).
+    pub fn tls(&self) -> Option<&Tls> {
+        self.tls.as_ref()
+    }
+
+    /// The URL to open: for a wildcard bind, at this machine's first network address.
     pub fn url(&self) -> String {
-        let host = if self.addr.ip().is_unspecified() {
-            "<this machine's address>".to_owned()
-        } else {
-            self.addr.ip().to_string()
+        let scheme = if self.tls.is_some() { "https" } else { "http" };
+        let host = match (self.addr.ip().is_unspecified(), self.host) {
+            (false, _) => SocketAddr::new(self.addr.ip(), self.addr.port()).to_string(),
+            (true, Some(ip)) => SocketAddr::new(ip, self.addr.port()).to_string(),
+            (true, None) => format!("<this machine's address>:{}", self.addr.port()),
         };
         match &self.token {
-            Some(t) => format!("http://{host}:{}/?token={t}", self.addr.port()),
-            None => format!("http://{host}:{}/", self.addr.port()),
+            Some(t) => format!("{scheme}://{host}/?token={t}"),
+            None => format!("{scheme}://{host}/"),
         }
     }
 
@@ -166,65 +189,131 @@ impl Console {
             addr: options.bind,
             source,
         })?;
+        listener
+            .set_nonblocking(true)
+            .map_err(ConsoleError::Runtime)?;
+        let addresses = network_addresses();
+        let tls = match &options.tls {
+            Some(source) => Some(tls::load(source, &certificate_names(addr, &addresses))?),
+            None => None,
+        };
         let (input_tx, input_rx) = channel();
         let hub = Arc::new(Hub {
             controller: Mutex::new(None),
             lease: Duration::from_secs_f64(config.teleop.input.timeout),
-            watchers: Mutex::new(Vec::new()),
+            states: tokio::sync::watch::Sender::new(None),
             input: Mutex::new(input_tx),
             next_id: AtomicU64::new(1),
             server_up: std::sync::atomic::AtomicBool::new(false),
         });
-        let welcome = welcome_info(config, &chain);
-        let groups = config.teleop.groups.len();
+        let gateway = http::Gateway {
+            hub: hub.clone(),
+            welcome: Arc::new(welcome_info(config, &chain)),
+            urdf: Arc::from(chain.urdf()),
+            groups: config.teleop.groups.len(),
+            token: token.as_deref().map(Arc::from),
+            secure: tls.is_some(),
+        };
         let relay = {
-            let hub = hub.clone();
             let services = config.services.clone();
             let chain = chain.clone();
             let period = Duration::from_secs_f64(1.0 / options.rate_hz.clamp(1.0, 1000.0));
             std::thread::Builder::new()
                 .name("selfmotion-console-relay".into())
                 .spawn(move || relay(hub, services, chain, input_rx, period))
-                .expect("spawn relay thread")
+                .map_err(ConsoleError::Runtime)?
         };
-        let accept = {
-            let hub = hub.clone();
-            let token = token.clone();
-            let urdf = Arc::new(chain.urdf().to_owned());
-            let welcome = Arc::new(welcome);
-            std::thread::Builder::new()
-                .name("selfmotion-console".into())
-                .spawn(move || {
-                    for stream in listener.incoming().flatten() {
-                        let hub = hub.clone();
-                        let token = token.clone();
-                        let web = web.clone();
-                        let urdf = urdf.clone();
-                        let welcome = welcome.clone();
-                        let _ = std::thread::Builder::new()
-                            .name("selfmotion-console-client".into())
-                            .spawn(move || {
-                                connection(
-                                    stream,
-                                    &hub,
-                                    token.as_deref(),
-                                    &web,
-                                    &urdf,
-                                    &welcome,
-                                    groups,
-                                )
-                            });
-                    }
-                })
-                .expect("spawn accept thread")
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .thread_name("selfmotion-console")
+            .enable_io()
+            .enable_time()
+            .build()
+            .map_err(ConsoleError::Runtime)?;
+        let app = http::router(gateway, &web);
+        let acceptor = tls.as_ref().map(|t| t.acceptor.clone());
+        let listener = {
+            let _entered = runtime.enter();
+            tokio::net::TcpListener::from_std(listener).map_err(ConsoleError::Runtime)?
         };
+        runtime.spawn(http::serve(listener, app, acceptor));
         Ok(Console {
             addr,
             token,
-            _accept: accept,
+            tls,
+            host: addresses.first().copied(),
+            _runtime: runtime,
             _relay: relay,
         })
     }
+}
+
+/// This machine's network addresses (IPv4 first, no loopback or link-local), for the URL of a
+/// wildcard bind and the names of a generated certificate.
+pub fn network_addresses() -> Vec<IpAddr> {
+    let mut out = Vec::new();
+    let mut list: *mut libc::ifaddrs = std::ptr::null_mut();
+    // SAFETY: getifaddrs fills `list` with a linked list we only read and then free once.
+    if unsafe { libc::getifaddrs(&mut list) } != 0 {
+        return out;
+    }
+    let mut node = list;
+    while !node.is_null() {
+        // SAFETY: `node` is an element of the list getifaddrs returned, not yet freed.
+        let entry = unsafe { &*node };
+        node = entry.ifa_next;
+        if entry.ifa_addr.is_null() {
+            continue;
+        }
+        // SAFETY: ifa_addr points to a sockaddr whose family says which struct it is.
+        let ip = unsafe {
+            match i32::from((*entry.ifa_addr).sa_family) {
+                libc::AF_INET => {
+                    let a = &*(entry.ifa_addr as *const libc::sockaddr_in);
+                    IpAddr::from(u32::from_be(a.sin_addr.s_addr).to_be_bytes())
+                }
+                libc::AF_INET6 => {
+                    let a = &*(entry.ifa_addr as *const libc::sockaddr_in6);
+                    IpAddr::from(a.sin6_addr.s6_addr)
+                }
+                _ => continue,
+            }
+        };
+        let link_local = match ip {
+            IpAddr::V4(v4) => v4.is_link_local(),
+            IpAddr::V6(v6) => v6.is_unicast_link_local(),
+        };
+        if !ip.is_loopback() && !link_local && !out.contains(&ip) {
+            out.push(ip);
+        }
+    }
+    // SAFETY: `list` came from getifaddrs and is freed exactly once.
+    unsafe { libc::freeifaddrs(list) };
+    out.sort_by_key(|ip| ip.is_ipv6());
+    out
+}
+
+/// What a generated certificate is for: localhost, this host's name, the bound address or,
+/// for a wildcard bind, every network address.
+fn certificate_names(addr: SocketAddr, addresses: &[IpAddr]) -> Vec<String> {
+    let mut names = vec![
+        "localhost".to_owned(),
+        "127.0.0.1".to_owned(),
+        "::1".to_owned(),
+    ];
+    if let Ok(host) = std::fs::read_to_string("/proc/sys/kernel/hostname") {
+        let host = host.trim();
+        if !host.is_empty() && host != "localhost" {
+            names.push(host.to_owned());
+            names.push(format!("{host}.local"));
+        }
+    }
+    if addr.ip().is_unspecified() {
+        names.extend(addresses.iter().map(IpAddr::to_string));
+    } else if !addr.ip().is_loopback() {
+        names.push(addr.ip().to_string());
+    }
+    names
 }
 
 fn random_token() -> std::io::Result<String> {

@@ -134,10 +134,6 @@ pub(super) fn relay(
                     true,
                 ))
             });
-        let out = Outbound { plain, acked };
-        hub.watchers
-            .lock()
-            .expect("hub lock")
-            .retain(|(_, tx)| tx.send(out.clone()).is_ok());
+        hub.states.send_replace(Some(Outbound { plain, acked }));
     }
 }
