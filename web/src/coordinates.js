@@ -67,6 +67,37 @@ export class Recenter {
     this.offset.set(standAt.x - head.x, standAt.y - head.y, 0);
   }
 
+  /**
+   * Chooses ψ and o from two XR-frame points on the real robot — its base centre on the mounting
+   * surface and any point in front of it along its +x axis — so the robot frame is the real
+   * robot's (the mounting surface is the floor of the reference space: o has no height). False
+   * (nothing changed) if the points are less than 5 cm apart horizontally.
+   */
+  register(base, ahead) {
+    const d = new THREE.Vector3(ahead.x - base.x, ahead.y - base.y, ahead.z - base.z).applyQuaternion(XR_TO_ROBOT);
+    if (Math.hypot(d.x, d.y) < 0.05) return false;
+    this.yaw = -Math.atan2(d.y, d.x);
+    this.offset.set(0, 0, 0);
+    const b = this.position(base);
+    this.offset.set(-b.x, -b.y, 0);
+    return true;
+  }
+
+  /** The mapping as plain data (kept in localStorage by the AR registration). */
+  toJSON() {
+    return { yaw: this.yaw, offset: [this.offset.x, this.offset.y] };
+  }
+
+  /** Restores `toJSON()`'s data; false (unchanged) for anything else. */
+  fromJSON(data) {
+    const ok = data && Number.isFinite(data.yaw) && Array.isArray(data.offset) && data.offset.length === 2
+      && data.offset.every(Number.isFinite);
+    if (!ok) return false;
+    this.yaw = data.yaw;
+    this.offset.set(data.offset[0], data.offset[1], 0);
+    return true;
+  }
+
   /** The scene (y-up, XR frame) pose of the robot base, so the drawn arm matches the mapping. */
   robotRootMatrix() {
     // x_robot = Yaw · R · x_xr + o  ⇒  x_xr = Rᵀ · Yawᵀ · (x_robot − o)

@@ -155,7 +155,9 @@ async function main() {
   });
 
   const vrButton = document.getElementById('enter-vr');
-  app.enterVR = () => xr.enter();
+  const arButton = document.getElementById('enter-ar');
+  app.enterVR = () => xr.enter('immersive-vr');
+  app.enterAR = () => xr.enter('immersive-ar');
   // Where group button `g` of the VR panel is, XR frame (for scripted tests and tools).
   app.groupButtonWorld = (g) => {
     const r = panel.buttonRect(g);
@@ -174,6 +176,14 @@ async function main() {
     }));
   } else {
     vrButton.textContent = 'VR not available';
+  }
+  // Passthrough where the browser offers it (Quest 3, Vision Pro, …): the room and the real arm,
+  // the drawn one a ghost over it, placed by the registration (A, two touched points).
+  if (await XRMode.supported('immersive-ar')) {
+    arButton.hidden = false;
+    arButton.addEventListener('click', () => xr.enter('immersive-ar').catch((err) => {
+      status.textContent = `AR: ${err.message}`;
+    }));
   }
   document.getElementById('control').addEventListener('click', () => {
     if (connection.role === 'control') connection.release();

@@ -28,6 +28,7 @@ export class Panel {
     this.hover = null;
     this.data = null;
     this.banner = null;
+    this.note = null;
     this.canvas = document.createElement('canvas');
     this.canvas.width = 512;
     this.canvas.height = 420;
@@ -123,6 +124,13 @@ export class Panel {
     this.draw();
   }
 
+  /** An instruction line on the VR panel (null: none), e.g. the AR registration's next step. */
+  setNote(text) {
+    if (text === this.note) return;
+    this.note = text;
+    this.draw();
+  }
+
   /** A warning across the VR panel (null: none), e.g. the connection is lost. */
   setBanner(text) {
     if (text === this.banner) return;
@@ -188,7 +196,12 @@ export class Panel {
     if (r0) extra.push(`robot ${r0.session.replaceAll('_', ' ')} · ${r0.quality}${r0.safety_stop ? ' · SAFETY STOP' : ''}${r0.drives_active ? '' : ' · drives off'}`);
     const cl = s?.clearance;
     if (cl?.closest) extra.push(`clearance ${(cl.closest.distance * 1000).toFixed(0)} mm${cl.state !== 'clear' ? ` (${cl.state})` : ''}`);
-    if (extra.length) {
+    if (this.note) {
+      c.font = 'bold 17px sans-serif';
+      c.fillStyle = '#7fc4ff';
+      c.fillText(this.note, 10, 318, this.canvas.width - 20);
+      c.font = '20px sans-serif';
+    } else if (extra.length) {
       c.font = '17px sans-serif';
       c.fillStyle = cl && cl.state !== 'clear' ? '#ffb000' : '#ccc';
       c.fillText(extra.join(' · '), 10, 318);

@@ -1,6 +1,7 @@
 // The 3D scene: the arm from the server's URDF, the predefined trajectory with its start (green)
 // and finish (red) spheres, the virtual hands of desktop mode. Everything robot-related hangs
-// under `robotRoot` (z-up robot frame), whose matrix follows the XR → robot mapping.
+// under `robotRoot` (z-up robot frame), whose matrix follows the XR → robot mapping. In AR
+// (passthrough) the background is the room and the arm a translucent ghost over the real one.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import URDFLoader from 'urdf-loader';
@@ -11,7 +12,7 @@ export class Scene {
   constructor(canvasParent) {
     // No MSAA and at most 2× pixel ratio: software GL (headless tests, weak laptops) must keep
     // up, since operator input is sent from the same thread.
-    this.renderer = new THREE.WebGLRenderer({ antialias: false });
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, alpha: true });
     this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
     this.renderer.setSize(canvasParent.clientWidth, canvasParent.clientHeight);
     this.renderer.xr.enabled = true;
@@ -26,11 +27,19 @@ export class Scene {
     this.controls.target.set(0, 0.8, 0);
     this.controls.update();
 
-    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404050, 2.2));
-    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
-    sun.position.set(2, 4, 3);
-    this.scene.add(sun);
-    this.scene.add(new THREE.GridHelper(6, 30, 0x555555, 0x333333));
+    // A key light from above and in front, a cooler fill from the other side and a sky/ground
+    // hemisphere: the arm's round links read as round, also seen from above.
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x30303a, 1.4));
+    const key = new THREE.DirectionalLight(0xffffff, 2.2);
+    key.position.set(1.5, 5, 2.5);
+    this.scene.add(key);
+    const fill = new THREE.DirectionalLight(0xaac4ff, 0.8);
+    fill.position.set(-3, 1.5, -2);
+    this.scene.add(fill);
+    this.grid = new THREE.GridHelper(6, 30, 0x555555, 0x333333);
+    this.scene.add(this.grid);
+    this.background = this.scene.background;
+    this.ghost = false;
 
     this.robotRoot = new THREE.Group();
     this.robotRoot.matrixAutoUpdate = false;
@@ -49,36 +58,58 @@ export class Scene {
     this.renderer.setSize(parent.clientWidth, parent.clientHeight);
   }
 
-  /** Builds the arm from URDF text (primitive geometry; meshes are not used). */
+  /**
+   * Builds the arm from URDF text (primitive geometry; meshes are not used), smooth-shaded, every
+   * other link a shade darker so the links and their joints read apart.
+   */
   loadRobot(urdfText) {
     const loader = new URDFLoader();
     loader.loadMeshCb = (path, manager, done) => done(new THREE.Object3D());
     this.robot = loader.parse(urdfText);
+    const links = Object.values(this.robot.links ?? {});
     this.robot.traverse((o) => {
-      if (o.isMesh && o.material && !o.material.userData.selfmotion) {
-        o.material = new THREE.MeshStandardMaterial({
-          color: o.material.color ?? new THREE.Color(0xdddddd),
-          metalness: 0.1,
-          roughness: 0.6,
-        });
-        o.material.userData.selfmotion = true;
-      }
+      if (!o.isMesh || !o.material || o.material.userData.selfmotion) return;
+      let link = o.parent;
+      while (link && !link.isURDFLink) link = link.parent;
+      const color = (o.material.color ?? new THREE.Color(0xdddddd)).clone();
+      if (links.indexOf(link) % 2 === 1) color.multiplyScalar(0.78);
+      o.material = new THREE.MeshStandardMaterial({ color, metalness: 0.15, roughness: 0.45 });
+      o.material.userData.selfmotion = true;
+      o.material.userData.color = color.getHex();
     });
     this.robotRoot.add(this.robot);
-    if (this.live === false) this.setLive(false);
+    this.look();
   }
 
   /** Greys the arm out while the link is not live (what is drawn is not the arm's state). */
   setLive(live) {
     this.live = live;
+    this.look();
+  }
+
+  /**
+   * AR passthrough on or off: the room instead of the background and the grid, the arm a
+   * translucent ghost (it is drawn over the real one).
+   */
+  setPassthrough(on) {
+    this.ghost = on;
+    this.scene.background = on ? null : this.background;
+    this.grid.visible = !on;
+    this.look();
+  }
+
+  /** The arm's materials for the link state and the mode: live, greyed, ghost. */
+  look() {
     if (!this.robot) return;
+    const live = this.live !== false;
     this.robot.traverse((o) => {
       if (!o.isMesh || !o.material?.userData.selfmotion) return;
       const m = o.material;
-      if (m.userData.color == null) m.userData.color = m.color.getHex();
       m.color.setHex(live ? m.userData.color : 0x555555);
-      m.transparent = !live;
-      m.opacity = live ? 1 : 0.35;
+      m.transparent = !live || this.ghost;
+      m.opacity = !live ? 0.35 : this.ghost ? 0.45 : 1;
+      m.depthWrite = !this.ghost;
+      m.needsUpdate = true;
     });
   }
 
