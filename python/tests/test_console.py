@@ -6,31 +6,17 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
-from helpers import ConsoleServer, artifacts_dir, chromium_path
-from playwright.sync_api import Browser, Page, sync_playwright
+from helpers import ConsoleServer, artifacts_dir
+from playwright.sync_api import Browser, Page
 
 import selfmotion
 
 # A start with A1 five degrees from its upper limit: moving the hand along −y drives A1 into it.
 NEAR_A1_LIMIT = [165.0, 40.0, 0.0, -80.0, 0.0, 50.0, 0.0]
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        b = p.chromium.launch(
-            executable_path=chromium_path(),
-            args=["--no-sandbox", "--disable-background-networking", "--disable-component-update",
-                  "--disable-sync", "--no-first-run"],
-        )
-        yield b
-        b.close()
 
 
 def open_console(browser: Browser, url: str) -> Page:
@@ -183,21 +169,25 @@ def quat_from_to(a: np.ndarray, b: np.ndarray) -> list[float]:
     return list(q / np.linalg.norm(q))
 
 
+def vr_clutch_and_move_up(page: Page, client: selfmotion.Client) -> np.ndarray:
+    """In VR, clutches the right controller and raises it 10 cm; returns the flange's motion."""
+    set_controller(page, "right", [0.2, 1.2, -0.3])
+    time.sleep(0.2)
+    p0 = flange(client)
+    button(page, "right", "trigger", 1.0)
+    wait_for(lambda: client.state().mode == "end_effector")
+    for k in range(1, 21):  # 10 cm up in the XR frame (y) = the robot's z
+        set_controller(page, "right", [0.2, 1.2 + 0.005 * k, -0.3])
+        time.sleep(0.03)
+    return settled(client, p0 + [0, 0, 0.10]) - p0
+
+
 def test_vr_clutch_and_move_10_cm(tmp_path: Path, browser: Browser) -> None:
     with ConsoleServer(tmp_path) as srv:
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         page = open_console(browser, srv.http + "/?emulate=1")
         enter_vr(page)
-        set_controller(page, "right", [0.2, 1.2, -0.3])
-        time.sleep(0.2)
-        p0 = flange(client)
-        button(page, "right", "trigger", 1.0)
-        wait_for(lambda: client.state().mode == "end_effector")
-        for k in range(1, 21):  # 10 cm up in the XR frame (y) = the robot's z
-            set_controller(page, "right", [0.2, 1.2 + 0.005 * k, -0.3])
-            time.sleep(0.03)
-        p1 = settled(client, p0 + [0, 0, 0.10])
-        np.testing.assert_allclose(p1 - p0, [0, 0, 0.10], atol=2e-3)
+        np.testing.assert_allclose(vr_clutch_and_move_up(page, client), [0, 0, 0.10], atol=2e-3)
         button(page, "right", "trigger", 0.0)
         wait_for(lambda: client.state().mode == "hold")
         page.close()
@@ -350,6 +340,11 @@ def test_vr_a_lost_link_is_shown_holds_and_reconnecting_needs_a_fresh_clutch(tmp
         srv.close()
         wait_for(lambda: page.evaluate("() => window.selfmotionConsole.connection.status") == "lost")
         app = "window.selfmotionConsole"
+        # Declared lost as the socket closed, well before the 1 s staleness rule would have: the
+        # last state was on screen for this long (recorded; the issue's target is 200 ms).
+        lost_after = page.evaluate(f"() => {app}.connection.lostAfterMs")
+        (artifacts_dir() / "console-vr-link-lost.json").write_text(f'{{"lost_after_ms": {lost_after:.1f}}}\n')
+        assert lost_after < 1000, lost_after
         assert page.evaluate(f"() => {app}.panel.banner").startswith("connection lost")
         assert page.evaluate(f"() => {app}.scene.live") is False
         # The loss pattern: three pulses on each controller.

@@ -5,13 +5,12 @@ there, and the IWER session drives the arm through WSS."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 from helpers import ConsoleServer, artifacts_dir, chromium_path
 from playwright.sync_api import sync_playwright
-from test_console import button, enter_vr, flange, settled, set_controller, wait_for
+from test_console import button, enter_vr, vr_clutch_and_move_up, wait_for
 
 import selfmotion
 
@@ -45,16 +44,7 @@ def test_headset_over_https_has_webxr_and_drives_the_arm_through_wss(tmp_path: P
             )
             assert page.evaluate("() => window.selfmotionConsole.connection.url").startswith("wss://")
             enter_vr(page)
-            set_controller(page, "right", [0.2, 1.2, -0.3])
-            time.sleep(0.2)
-            p0 = flange(client)
-            button(page, "right", "trigger", 1.0)
-            wait_for(lambda: client.state().mode == "end_effector")
-            for k in range(1, 21):  # 10 cm up in the XR frame (y) = the robot's z
-                set_controller(page, "right", [0.2, 1.2 + 0.005 * k, -0.3])
-                time.sleep(0.03)
-            p1 = settled(client, p0 + [0, 0, 0.10])
-            np.testing.assert_allclose(p1 - p0, [0, 0, 0.10], atol=3e-3)
+            np.testing.assert_allclose(vr_clutch_and_move_up(page, client), [0, 0, 0.10], atol=3e-3)
             page.screenshot(path=str(artifacts_dir() / "console-tls-vr.png"))
             button(page, "right", "trigger", 0.0)
             wait_for(lambda: client.state().mode == "hold")

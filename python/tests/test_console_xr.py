@@ -7,30 +7,16 @@ test-artifacts/."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-import pytest
-from helpers import ConsoleServer, artifacts_dir, chromium_path
-from playwright.sync_api import Browser, Page, sync_playwright
+from helpers import ConsoleServer, artifacts_dir
+from playwright.sync_api import Browser, Page
 from test_console import button, enter_vr, flange, open_console, set_controller, stopped, wait_for
 
 import selfmotion
 
 APP = "window.selfmotionConsole"
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        b = p.chromium.launch(
-            executable_path=chromium_path(),
-            args=["--no-sandbox", "--disable-background-networking", "--disable-component-update",
-                  "--disable-sync", "--no-first-run"],
-        )
-        yield b
-        b.close()
 
 
 def meshes(page: Page, part: str) -> list[int]:

@@ -82,6 +82,11 @@ export class Connection extends EventTarget {
     if (status !== this.status) {
       const previous = this.status;
       this.status = status;
+      // How long the last state had been on screen when the link was declared lost (the drawn
+      // arm was stale for that long; the banner follows on the next frame).
+      if (previous === 'connected' && (status === 'lost' || status === 'stale')) {
+        this.lostAfterMs = performance.now() - this.stateAt;
+      }
       this.dispatchEvent(new CustomEvent('status', { detail: { status, previous } }));
     }
   }

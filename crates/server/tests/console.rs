@@ -103,6 +103,24 @@ fn isolated_config(tag: &str) -> ServerConfig {
     c
 }
 
+/// A gateway on `bind` (port 0: any) for `config`'s services, serving [`web_dir`].
+fn spawn(config: &ServerConfig, bind: &str) -> Console {
+    Console::spawn(
+        config,
+        &ConsoleOptions {
+            bind: bind.parse().unwrap(),
+            web: Some(web_dir()),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// The loopback address of a gateway bound to every address.
+fn loopback(console: &Console) -> SocketAddr {
+    SocketAddr::from(([127, 0, 0, 1], console.addr().port()))
+}
+
 /// Sends one raw request (asking the server to close after it) and reads the whole answer.
 fn get(addr: SocketAddr, request: &str) -> String {
     let request = request.replacen("\r\n", "\r\nConnection: close\r\n", 1);
@@ -115,15 +133,7 @@ fn get(addr: SocketAddr, request: &str) -> String {
 
 #[test]
 fn gateway_serves_the_page_and_refuses_traversal() {
-    let console = Console::spawn(
-        &isolated_config("http"),
-        &ConsoleOptions {
-            bind: "127.0.0.1:0".parse().unwrap(),
-            web: Some(web_dir()),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let console = spawn(&isolated_config("http"), "127.0.0.1:0");
     assert!(console.token().is_none());
     let addr = console.addr();
     let page = get(addr, "GET / HTTP/1.1\r\nHost: x\r\n\r\n");
@@ -150,19 +160,9 @@ fn gateway_serves_the_page_and_refuses_traversal() {
 
 #[test]
 fn off_localhost_the_token_guards_every_resource() {
-    let console = Console::spawn(
-        &isolated_config("guard"),
-        &ConsoleOptions {
-            bind: "0.0.0.0:0".parse().unwrap(),
-            web: Some(web_dir()),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let console = spawn(&isolated_config("guard"), "0.0.0.0:0");
     let token = console.token().expect("generated").to_owned();
-    let addr: SocketAddr = format!("127.0.0.1:{}", console.addr().port())
-        .parse()
-        .unwrap();
+    let addr = loopback(&console);
     let upgrade = "Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n";
     for path in [
         "/",
@@ -233,21 +233,11 @@ fn gateway_off_localhost_requires_the_token_and_reports_no_server() {
     )
     .unwrap()
     .obstacles;
-    let console = Console::spawn(
-        &config,
-        &ConsoleOptions {
-            bind: "0.0.0.0:0".parse().unwrap(),
-            web: Some(web_dir()),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let console = spawn(&config, "0.0.0.0:0");
     let token = console.token().expect("generated").to_owned();
     assert_eq!(token.len(), 32);
     assert!(console.url().ends_with(&format!("?token={token}")));
-    let addr: SocketAddr = format!("127.0.0.1:{}", console.addr().port())
-        .parse()
-        .unwrap();
+    let addr = loopback(&console);
     let refused = tungstenite::connect(format!("ws://{addr}/ws?token=nope"));
     match refused {
         Err(tungstenite::Error::Http(r)) => assert_eq!(r.status(), 401),
