@@ -251,3 +251,17 @@ def test_tls_serves_https_and_wss_with_a_kept_certificate_and_the_token_on_every
     # The next start keeps the certificate: a headset accepts it once.
     with ConsoleServer(tmp_path, bind="0.0.0.0", tls=True, config_home=home) as again:
         assert not again.cert_generated and again.fingerprint == fingerprint
+
+
+def test_a_message_over_the_64_kib_websocket_limit_is_answered_then_the_connection_closes(tmp_path: Path) -> None:
+    from websockets.exceptions import ConnectionClosed
+
+    with ConsoleServer(tmp_path) as srv:
+        with connect(srv.ws, open_timeout=5, max_size=None) as ws:
+            frames(ws, "welcome")
+            ws.send("x" * (64 * 1024 + 1))
+            error = frames(ws, "error")
+            assert error["code"] == "oversized" and "64 KiB" in error["message"]
+            with pytest.raises(ConnectionClosed):
+                for _ in range(1000):
+                    ws.recv(timeout=5)

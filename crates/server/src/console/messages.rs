@@ -64,6 +64,10 @@ pub enum MessageError {
     /// Longer than [`MAX_MESSAGE_BYTES`].
     #[error("message of {0} bytes is longer than {MAX_MESSAGE_BYTES}")]
     Oversized(usize),
+    /// Over the WebSocket layer's 64 KiB limit, or a broken frame: answered, then the
+    /// connection closes (the frame cannot be skipped).
+    #[error("a message over the 64 KiB WebSocket limit (or a broken frame); the connection closes")]
+    Unreadable,
     /// A binary message (the protocol is JSON text).
     #[error("binary messages are not part of the protocol")]
     Binary,
@@ -93,7 +97,7 @@ impl MessageError {
     /// The `code` of the error message.
     pub fn code(&self) -> &'static str {
         match self {
-            MessageError::Oversized(_) => "oversized",
+            MessageError::Oversized(_) | MessageError::Unreadable => "oversized",
             MessageError::Binary => "binary",
             MessageError::Malformed(_) => "malformed",
             MessageError::OutOfOrder { .. } => "out_of_order",

@@ -67,9 +67,7 @@ impl PageSession {
                         Some(Ok(_)) => None,
                         Some(Err(_)) => {
                             // Over the 64 KiB frame limit (or a broken frame): say why, then end.
-                            let _ = ws
-                                .send(Message::text(MessageError::Oversized(usize::MAX).to_json()))
-                                .await;
+                            let _ = ws.send(Message::text(MessageError::Unreadable.to_json())).await;
                             return;
                         }
                     };
