@@ -65,22 +65,21 @@ def fresh_venv(where: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def artifacts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Path]]:
-    """The sdist (by maturin, as pyproject.toml pins it) and the wheel (by pip, as a user's
-    `pip wheel .` would)."""
+    """The sdist and the release wheel, built by maturin (as pyproject.toml pins it) as a release
+    would build them."""
     out = tmp_path_factory.mktemp("dist")
     tools = fresh_venv(tmp_path_factory.mktemp("tools"))
     run([str(tools / "pip"), "install", "--quiet", "--disable-pip-version-check", "maturin>=1.16,<2"])
     run([str(tools / "maturin"), "sdist", "--out", str(out)], cwd=ROOT)
-    run([sys.executable, "-m", "pip", "wheel", "--quiet", "--disable-pip-version-check", "--no-deps",
-         "--wheel-dir", str(out), str(ROOT)])
+    run([str(tools / "maturin"), "build", "--release", "--out", str(out)], cwd=ROOT)
     (sdist,) = out.glob("selfmotion-*.tar.gz")
     (wheel,) = out.glob("selfmotion-*.whl")
     yield {"sdist": sdist, "wheel": wheel}
 
 
-def test_the_wheel_is_abi3_for_python_3_10_on_and_carries_the_page(artifacts: dict[str, Path]) -> None:
+def test_the_wheel_is_abi3_manylinux_for_python_3_10_on_and_carries_the_page(artifacts: dict[str, Path]) -> None:
     wheel = artifacts["wheel"]
-    assert "-cp310-abi3-" in wheel.name and "linux" in wheel.name, wheel.name
+    assert "-cp310-abi3-manylinux_2_34_x86_64" in wheel.name, wheel.name
     names = zipfile.ZipFile(wheel).namelist()
     assert "selfmotion/web/index.html" in names and "selfmotion/_native.pyi" in names
     entry_points = next(n for n in names if n.endswith("entry_points.txt"))
