@@ -145,8 +145,14 @@ def test_desktop_group_turn_with_keys(tmp_path: Path, browser: Browser) -> None:
 
 
 def enter_vr(page: Page) -> None:
+    """Starts the VR session and waits until both controller models are drawn (loading and
+    parsing them stalls software-rendered frames: a motion during that would lose inputs)."""
     page.evaluate("() => window.selfmotionConsole.enterVR()")
     page.wait_for_function("() => window.selfmotionConsole.xr.session && window.selfmotionConsole.frames > 5", timeout=15000)
+    page.wait_for_function(
+        "() => window.selfmotionConsole.xr.models.every((m) => { let n = 0; m.grip.traverse((o) => { if (o.isMesh) n += 1; }); return n > 0; })",
+        timeout=20000,
+    )
 
 
 def set_controller(page: Page, hand: str, position: list[float], quaternion: list[float] | None = None) -> None:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from helpers import ConsoleServer, artifacts_dir
 from playwright.sync_api import Browser, Page
-from test_console import button, enter_vr, flange, open_console, set_controller, stopped, wait_for
+from test_console import button, enter_vr, flange, open_console, quat_from_to, set_controller, stopped, wait_for
 
 import selfmotion
 
@@ -25,6 +25,12 @@ def meshes(page: Page, part: str) -> list[int]:
         f"(part) => {APP}.xr.models.map((m) => {{ let n = 0; m[part].traverse((o) => {{ if (o.isMesh) n += 1; }}); return n; }})",
         part,
     ))
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """`v` rotated by the unit quaternion `q` = [x, y, z, w]."""
+    u, w = q[:3], q[3]
+    return np.asarray(v + 2 * w * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v)))
 
 
 def set_hand(page: Page, side: str, position: list[float]) -> None:
@@ -158,3 +164,52 @@ def test_passthrough_starts_with_a_ghost_arm_and_the_registration_places_the_bas
         m2 = np.array(again.evaluate(f"() => {APP}.scene.robotRoot.matrix.elements.slice()")).reshape(4, 4).T
         np.testing.assert_allclose(m2, m, atol=1e-9)
         context.close()
+
+
+def test_hands_select_a_group_by_pinching_on_it_and_the_left_hand_turns_it_with_the_flange_held(
+    tmp_path: Path, browser: Browser
+) -> None:
+    with ConsoleServer(tmp_path) as srv:
+        client = selfmotion.Client(timeout=10.0, config=srv.config)
+        page = open_console(browser, srv.http + "/?emulate=1")
+        enter_vr(page)
+        page.evaluate("() => { window.xrDevice.primaryInputMode = 'hand'; }")
+        set_hand(page, "left", [-0.2, 1.1, -0.35])
+        wait_for(lambda: page.evaluate(f"() => {APP}.xr.tracking.left") == "hand")
+        time.sleep(0.3)
+        # Aim the right hand's ray at group 1's button, as with a controller's laser.
+        target = np.array(page.evaluate(f"() => {APP}.groupButtonWorld(0)"))
+        origin = target + np.array([0.25, -0.05, 0.25])
+        page.evaluate(
+            "([p, q]) => { const h = window.xrDevice.hands.right; h.position.set(...p); h.quaternion.set(...q); }",
+            [list(origin), quat_from_to(np.array([0.0, 0.0, -1.0]), target - origin)],
+        )
+        wait_for(lambda: page.evaluate(f"() => {APP}.panel.hover") == 0)
+        before = client.state()
+        pinch(page, "right", 1.0)
+        wait_for(lambda: page.evaluate(f"() => {APP}.panel.selected") == 0)
+        # That pinch selected; it is no clutch, even held.
+        time.sleep(0.4)
+        assert client.state().mode == "hold"
+        pinch(page, "right", 0.0)
+        # Left pinch: the null-space clutch; turn the left hand about the forearm like a key.
+        pinch(page, "left", 1.0)
+        wait_for(lambda: client.state().mode == "null_space")
+        wait_for(lambda: page.evaluate("() => window.xrDevice.hands.left.pinchValue") == 1)
+        time.sleep(0.3)
+        # The forearm axis is the wrist joint's −z (XR frame): turn the hand about it.
+        w = page.evaluate(f"() => {{ const o = {APP}.xr.poses.left.grip.transform.orientation; return [o.x, o.y, o.z, o.w]; }}")
+        axis = rotate(np.array(w), np.array([0.0, 0.0, -1.0]))
+        for k in range(1, 11):
+            a = 0.08 * k
+            q = [*(np.sin(a / 2) * axis), float(np.cos(a / 2))]
+            page.evaluate("([q]) => window.xrDevice.hands.left.quaternion.set(...q)", [[float(v) for v in q]])
+            time.sleep(0.05)
+        wait_for(lambda: np.max(np.abs(client.state().q[:3] - before.q[:3])) > 0.05)
+        st = client.state()
+        assert st.mode == "null_space"
+        np.testing.assert_allclose(st.flange[:3, 3], before.flange[:3, 3], atol=2e-3)
+        page.screenshot(path=str(artifacts_dir() / "console-vr-hands-group-turn.png"))
+        pinch(page, "left", 0.0)
+        wait_for(lambda: client.state().mode == "hold")
+        page.close()

@@ -157,6 +157,7 @@ export class XRMode {
       }
     }
     this.hands = hands;
+    this.poses = poses;
     this.placePanel(poses.left);
     this.pointLaser(poses.right);
     // A pinch that selected a group on the panel is not a clutch.
