@@ -68,6 +68,7 @@ pub enum TlsError {
 
 /// The gateway's TLS side, ready to accept connections.
 #[derive(Clone)]
+#[non_exhaustive]
 pub struct Tls {
     /// The acceptor for connections.
     pub acceptor: TlsAcceptor,
