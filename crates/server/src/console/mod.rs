@@ -158,7 +158,7 @@ impl Console {
     pub fn url(&self) -> String {
         let scheme = if self.tls.is_some() { "https" } else { "http" };
         let host = match (self.addr.ip().is_unspecified(), self.host) {
-            (false, _) => SocketAddr::new(self.addr.ip(), self.addr.port()).to_string(),
+            (false, _) => self.addr.to_string(),
             (true, Some(ip)) => SocketAddr::new(ip, self.addr.port()).to_string(),
             (true, None) => format!("<this machine's address>:{}", self.addr.port()),
         };
@@ -192,7 +192,12 @@ impl Console {
         listener
             .set_nonblocking(true)
             .map_err(ConsoleError::Runtime)?;
-        let addresses = network_addresses();
+        // Only a wildcard bind needs them: for its URL and a generated certificate's names.
+        let addresses = if addr.ip().is_unspecified() {
+            network_addresses()
+        } else {
+            Vec::new()
+        };
         let tls = match &options.tls {
             Some(source) => Some(tls::load(source, &certificate_names(addr, &addresses))?),
             None => None,

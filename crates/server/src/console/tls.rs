@@ -120,10 +120,6 @@ pub fn load(source: &CertificateSource, names: &[String]) -> Result<Tls, TlsErro
             (cert, key, missing)
         }
     };
-    let io = |path: &Path| {
-        let path = path.to_owned();
-        move |source| TlsError::Io { path, source }
-    };
     let cert_pem = std::fs::read(&cert_path).map_err(io(&cert_path))?;
     let key_pem = std::fs::read(&key_path).map_err(io(&key_path))?;
     let chain: Vec<CertificateDer<'static>> = CertificateDer::pem_slice_iter(&cert_pem)
@@ -171,10 +167,6 @@ pub fn load(source: &CertificateSource, names: &[String]) -> Result<Tls, TlsErro
 /// A self-signed certificate for `names`, valid from yesterday for two years (Apple's devices
 /// refuse longer-lived server certificates), the key readable by the user only.
 fn generate(dir: &Path, cert: &Path, key: &Path, names: &[String]) -> Result<(), TlsError> {
-    let io = |path: &Path| {
-        let path = path.to_owned();
-        move |source| TlsError::Io { path, source }
-    };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let mut params = rcgen::CertificateParams::new(names.to_vec())?;
     params
@@ -190,6 +182,12 @@ fn generate(dir: &Path, cert: &Path, key: &Path, names: &[String]) -> Result<(),
     write_private(key, pair.serialize_pem().as_bytes()).map_err(io(key))?;
     std::fs::write(cert, certificate.pem()).map_err(io(cert))?;
     Ok(())
+}
+
+/// Maps an I/O error on `path` to [`TlsError::Io`].
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TlsError {
+    let path = path.to_owned();
+    move |source| TlsError::Io { path, source }
 }
 
 fn write_private(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
