@@ -51,7 +51,7 @@ export class XRMode {
     this.pinchArmed = { left: false, right: false };
     this.pinchWas = false;
     this.pinchSelects = false;
-    this.tracking = { left: null, right: null }; // 'controller', 'hand' or null
+    this.poses = {};
     this.registration = { step: 0, first: null };
     this.registered = this.loadRegistration();
 
@@ -79,6 +79,12 @@ export class XRMode {
     panel.mesh.visible = false;
     panel.mesh.matrixAutoUpdate = false;
     scene.scene.add(panel.mesh);
+  }
+
+  /** Per hand, what tracks it in the last frame: 'controller', 'hand' or null. */
+  get tracking() {
+    const kind = (p) => (p ? (p.source.hand ? 'hand' : 'controller') : null);
+    return { left: kind(this.poses.left), right: kind(this.poses.right) };
   }
 
   static async supported(mode = 'immersive-vr') {
@@ -148,7 +154,6 @@ export class XRMode {
       };
     }
     for (const side of ['left', 'right']) {
-      this.tracking[side] = poses[side] ? (poses[side].source.hand ? 'hand' : 'controller') : null;
       // Tracking lost: the clutch is released (the hand goes untracked) and a hand that comes
       // back already pinching must open before it can clutch again.
       if (!poses[side]) {
