@@ -2,18 +2,25 @@
 //! in `halt` mode the straight front-to-back path must stall on A4 or A6 between 60 % and 90 % of
 //! the path, and a null-space adjustment with group {A1, A2, A3} must let it finish.
 //!
-//! `cargo run --release -p selfmotion-server --example find_scenario -- [candidates] [seed]`
+//! With a robustness margin (metres, default 0), a candidate must also behave the same with the
+//! path end moved that far in the four directions across the path — up, down and to either side —
+//! as a participant's path is when it drifts off the line: end-effector control still stalls (on A4
+//! or A6, between 40 % and 95 % of the moved path) and the novel controller still finishes.
+//!
+//! `cargo run --release -p selfmotion-server --example find_scenario -- [candidates] [seed] [margin]`
 
+use nalgebra::Vector3;
 use selfmotion_kinematics::Chain;
 use selfmotion_server::robot::KinematicBackend;
 use selfmotion_server::{
-    Cycle, OperatorScript, Scenario, Strategy, Teleop, TeleopConfig, run_trial,
+    Cycle, OperatorScript, Scenario, Strategy, Teleop, TeleopConfig, TrialResult, run_trial,
 };
 
 fn main() {
     let mut args = std::env::args().skip(1);
     let candidates: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(300);
     let mut seed: u64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(7);
+    let margin: f64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0.0);
     let mut rand = move || {
         // xorshift64*: deterministic and dependency-free.
         seed ^= seed >> 12;
@@ -62,36 +69,32 @@ fn main() {
             hand_speed: 0.1,
             obstacles: Vec::new(),
         };
-        let cycle = || {
-            Cycle::new(
-                Teleop::new(chain.clone(), TeleopConfig::default()).unwrap(),
-                Box::new(KinematicBackend::new(&chain, &scenario.q_start())),
-            )
-        };
-        let ee = run_trial(
-            &mut cycle(),
-            &scenario,
-            Strategy::EndEffectorOnly,
-            &script,
-            0.001,
-            &mut (),
-        );
-        let Some(joint) = ee.stalled_joint else {
+        let Some((joint, frac)) = stalls(&chain, &scenario, &script, 0.6..=0.9) else {
             continue;
         };
-        let frac = ee.stall_fraction.unwrap_or(0.0);
-        if !(joint == 3 || joint == 5) || !(0.6..=0.9).contains(&frac) {
+        let Some(ns) = finishes(&chain, &scenario, &script) else {
             continue;
+        };
+        let mut robust = true;
+        if margin > 0.0 {
+            let along = (Vector3::from(end) - start).normalize();
+            let side = along.cross(&Vector3::z()).normalize();
+            let up = side.cross(&along);
+            for offset in [side, -side, up, -up] {
+                let moved = Scenario {
+                    path_end: (Vector3::from(end) + offset * margin).into(),
+                    ..scenario.clone()
+                };
+                if stalls(&chain, &moved, &script, 0.4..=0.95).is_none()
+                    || finishes(&chain, &moved, &script).is_none()
+                {
+                    robust = false;
+                    break;
+                }
+            }
         }
-        let ns = run_trial(
-            &mut cycle(),
-            &scenario,
-            Strategy::NullSpaceAdjust,
-            &script,
-            0.001,
-            &mut (),
-        );
-        if !ns.completed {
+        if !robust {
+            eprintln!("candidate {c}: stalls and finishes, but not {margin} m off the line");
             continue;
         }
         println!(
@@ -105,4 +108,45 @@ fn main() {
             ns.max_fraction
         );
     }
+}
+
+/// A fresh cycle at the scenario's start on the kinematic backend.
+fn cycle(chain: &Chain, scenario: &Scenario) -> Cycle {
+    Cycle::new(
+        Teleop::new(chain.clone(), TeleopConfig::default()).expect("default teleop config"),
+        Box::new(KinematicBackend::new(chain, &scenario.q_start())),
+    )
+}
+
+/// Where end-effector control alone stalls on A4 or A6 within `range` of the path, if it does.
+fn stalls(
+    chain: &Chain,
+    scenario: &Scenario,
+    script: &OperatorScript,
+    range: std::ops::RangeInclusive<f64>,
+) -> Option<(usize, f64)> {
+    let ee = run_trial(
+        &mut cycle(chain, scenario),
+        scenario,
+        Strategy::EndEffectorOnly,
+        script,
+        0.001,
+        &mut (),
+    );
+    let joint = ee.stalled_joint?;
+    let frac = ee.stall_fraction.unwrap_or(0.0);
+    ((joint == 3 || joint == 5) && range.contains(&frac)).then_some((joint, frac))
+}
+
+/// The novel controller's trial, if it finishes the path.
+fn finishes(chain: &Chain, scenario: &Scenario, script: &OperatorScript) -> Option<TrialResult> {
+    let ns = run_trial(
+        &mut cycle(chain, scenario),
+        scenario,
+        Strategy::NullSpaceAdjust,
+        script,
+        0.001,
+        &mut (),
+    );
+    ns.completed.then_some(ns)
 }
