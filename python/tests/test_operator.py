@@ -13,7 +13,16 @@ import pytest
 from selfmotion import _native
 from selfmotion.study import CONDITION_CONFIG, Design, Scenario
 from selfmotion.study.calibration import THESIS_TARGETS, calibrate
-from selfmotion.study.operator import G, Memory, ParticipantModel, Tremor, minimum_jerk, run_trial
+from selfmotion.study.operator import (
+    EYE_ELEVATION,
+    G,
+    Memory,
+    ParticipantModel,
+    Tremor,
+    eye_position,
+    minimum_jerk,
+    run_trial,
+)
 
 
 class _Spy:
@@ -68,6 +77,16 @@ def test_sampled_participants_stay_in_the_published_ranges() -> None:
     assert all(0.0 < m.gain < 1.0 for m in models)
 
 
+def test_the_eyes_stand_in_front_of_the_start_so_the_back_of_the_path_is_further_away() -> None:
+    scenario = Scenario.thesis()
+    eye = eye_position(scenario, 1.3)
+    assert float(np.linalg.norm(eye - scenario.start)) == pytest.approx(1.3)
+    # Above the start, looking down along the path at EYE_ELEVATION.
+    assert math.asin((eye[2] - scenario.start[2]) / 1.3) == pytest.approx(EYE_ELEVATION)
+    to_end = float(np.linalg.norm(scenario.end - eye))
+    assert to_end > 1.3 + 0.8 * scenario.length
+
+
 def test_tremor_has_its_peak_acceleration_at_its_frequency() -> None:
     dt = 1e-3
     tremor = Tremor(0.02 * G, 9.0, np.random.default_rng(1))
@@ -100,7 +119,8 @@ def test_the_operator_never_regrabs_faster_than_half_a_second_and_moves_in_submo
 def test_the_novel_condition_turns_group_1_without_a_direction_hint_and_remembers_what_worked() -> None:
     memory = Memory()
     out, spy = _trial(2, seed=5, memory=memory)
-    assert out.stalls >= 1 and out.adjustments >= 1 and out.selections >= out.adjustments
+    # R1 is pointed at before the first adjustment and stays selected (misses point again).
+    assert out.stalls >= 1 and out.adjustments >= 1 and out.selections >= 1
     assert any(group == 0 and left is not None and left.trigger > 0.5 for _, _, left, group in spy.inputs)
     if out.completed:
         assert memory.nv_sign in (-1.0, 1.0)

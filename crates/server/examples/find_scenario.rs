@@ -7,7 +7,11 @@
 //! as a participant's path is when it drifts off the line: end-effector control still stalls (on A4
 //! or A6, between 40 % and 95 % of the moved path) and the novel controller still finishes.
 //!
-//! `cargo run --release -p selfmotion-server --example find_scenario -- [candidates] [seed] [margin]`
+//! With `either` as the fourth argument, the novel controller must also finish after a single
+//! 3 s group-1 turn, without the hint arrow, whichever way it turns first (a participant of the
+//! thesis had no hint of the direction).
+//!
+//! `cargo run --release -p selfmotion-server --example find_scenario -- [candidates] [seed] [margin] [either]`
 
 use nalgebra::Vector3;
 use selfmotion_kinematics::Chain;
@@ -21,6 +25,7 @@ fn main() {
     let candidates: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(300);
     let mut seed: u64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(7);
     let margin: f64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0.0);
+    let either = args.next().is_some_and(|a| a == "either");
     let mut rand = move || {
         // xorshift64*: deterministic and dependency-free.
         seed ^= seed >> 12;
@@ -92,6 +97,17 @@ fn main() {
                     break;
                 }
             }
+        }
+        if robust && either {
+            robust = [1.0, -1.0].iter().all(|&first| {
+                let blind = OperatorScript {
+                    first_twist: first,
+                    follow_hint: false,
+                    max_adjustments: 1,
+                    ..script
+                };
+                finishes(&chain, &scenario, &blind).is_some()
+            });
         }
         if !robust {
             eprintln!("candidate {c}: stalls and finishes, but not {margin} m off the line");

@@ -115,3 +115,37 @@ fn scenario_behaves_the_same_on_the_rapier_arm() {
         );
     }
 }
+
+#[test]
+fn without_the_hint_the_first_twist_goes_the_way_the_script_says() {
+    let scenario = Scenario::thesis();
+    /// The null-space speed factor of the first turning cycle.
+    #[derive(Default)]
+    struct FirstTurn(Option<f64>);
+    impl CycleSink for FirstTurn {
+        fn cycle(&mut self, r: &CycleReport) {
+            if self.0.is_none() && r.output.direction != 0.0 {
+                self.0 = Some(r.output.direction);
+            }
+        }
+    }
+    for first in [1.0, -1.0] {
+        let script = OperatorScript {
+            first_twist: first,
+            follow_hint: false,
+            max_adjustments: 1,
+            ..OperatorScript::default()
+        };
+        let mut turn = FirstTurn::default();
+        let result = run_trial(
+            &mut kinematic_cycle(&scenario.q_start()),
+            &scenario,
+            Strategy::NullSpaceAdjust,
+            &script,
+            0.001,
+            &mut turn,
+        );
+        assert_eq!(result.adjustments, 1);
+        assert_eq!(turn.0, Some(first), "first twist");
+    }
+}

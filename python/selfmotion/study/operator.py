@@ -57,6 +57,8 @@ __all__ = [
     "ParticipantModel",
     "TrialOutcome",
     "Tremor",
+    "EYE_ELEVATION",
+    "eye_position",
     "minimum_jerk",
     "run_trial",
 ]
@@ -87,7 +89,8 @@ class ParticipantModel:
     interval: float
     #: Smallest corrected error, rad of visual angle (≈ 0.8°).
     dead_zone: float
-    #: Distance from the eyes to the task, m.
+    #: Distance from the eyes to the start sphere, m (the participant stands in front of it,
+    #: looking along the trajectory from slightly above; the far end is further away).
     viewing_distance: float
     #: Fraction of the seen cross-track error each correction takes out.
     gain: float
@@ -156,12 +159,12 @@ class ParticipantModel:
             regrab_time=float(rng.uniform(0.5, 0.9)),
             fitts=(float(rng.uniform(0.2, 0.35)), float(rng.uniform(0.15, 0.25))),
             selection_miss=float(rng.uniform(0.02, 0.12)),
-            push_time=float(rng.uniform(0.8, 2.0)),
+            push_time=float(rng.uniform(1.5, 4.0)),
             search_amplitude=float(rng.uniform(0.03, 0.07)),
             turn_amplitude=float(rng.uniform(0.2, 0.4)),
             insight=float(rng.beta(1.2, 2.0)),
             twist=float(rng.uniform(0.4, 0.8)),
-            adjust_time=float(rng.uniform(2.0, 4.0)),
+            adjust_time=float(rng.uniform(1.5, 3.0)),
             acceptance_bias=float(rng.normal(0.0, 0.35)),
         )
 
@@ -291,9 +294,21 @@ def _rotation_quaternion(rotvec: Vec) -> tuple[float, float, float, float]:
     return (float(axis[0] * s), float(axis[1] * s), float(axis[2] * s), math.cos(angle / 2))
 
 
-#: Where the simulated participant's eyes are, robot frame, m: in front of the arm, looking
-#: along the trajectory (front to back) from slightly above.
-EYE = np.array([1.6, -0.45, 1.25])
+#: How far above the horizontal the participant looks down along the trajectory, rad.
+EYE_ELEVATION = math.radians(20.0)
+
+
+def eye_position(scenario: Scenario, viewing_distance: float) -> Vec:
+    """Where a participant's eyes are, robot frame, m: ``viewing_distance`` from the green start
+    sphere, in front of it on the trajectory's (horizontal) line, looking along it from
+    :data:`EYE_ELEVATION` above — so the back of the workspace is seen from further away."""
+    heading = scenario.end - scenario.start
+    heading[2] = 0.0
+    n = float(np.linalg.norm(heading))
+    heading = heading / n if n > 1e-9 else np.array([-1.0, 0.0, 0.0])
+    back = -heading * math.cos(EYE_ELEVATION) + np.array([0.0, 0.0, math.sin(EYE_ELEVATION)])
+    return scenario.start + viewing_distance * back
+
 #: The comfortable centre of the right hand's reach, m, and how far from it the hand may go
 #: before the participant re-grabs to bring it back.
 HAND_HOME = np.array([0.3, -0.25, 1.0])
@@ -326,6 +341,7 @@ def run_trial(
     left_hand = np.array([0.0, 0.3, 1.0])
     tremor_r = Tremor(model.tremor_peak[0], model.tremor_hz[0], rng)
     tremor_l = Tremor(model.tremor_peak[1], model.tremor_hz[1], rng)
+    eye = eye_position(scenario, model.viewing_distance)
 
     drift_velocity = np.zeros(3)
     delay_steps = max(1, round(model.delay / dt))
@@ -361,6 +377,11 @@ def run_trial(
     twist_angle = 0.0
     flipped = False
     last_adjust_fraction = -1.0
+    # Unsuccessful turns in the current direction, and whether the last one ran into a limit.
+    tries_this_way = 0
+    blocked = False
+    # The group selected on the panel stays selected: R1 is pointed at once per trial.
+    selected = False
     selection_done = 0.0
     q_engaged = np.zeros(session.dof)
     outcome = TrialOutcome(False, 0.0, 0, 0, 0, 0.0)
@@ -374,17 +395,17 @@ def run_trial(
         nonlocal rotation_from, rotation_to, rotation_at, rotation_for
         rotation_from, rotation_to, rotation_at, rotation_for = rotation.copy(), goal.copy(), t, duration
 
-    def seen_error(e: Vec, at: Vec) -> tuple[Vec, Vec]:
+    def seen_error(e: Vec, at: Vec) -> tuple[Vec, Vec, float]:
         """An error vector ``e`` near ``at`` as the participant sees it, split into the part
         across the line of sight and the part along it (shortened by the depth compression and
-        offset by the participant's depth bias)."""
-        sight = at - EYE
+        offset by the participant's depth bias), and the distance from the eyes to ``at``."""
+        sight = at - eye
         distance = max(float(np.linalg.norm(sight)), 1e-9)
         sight = sight / distance
         along = float(e @ sight)
         across = e - along * sight
         seen_along = model.depth_gain * along - model.depth_bias * distance
-        return across, seen_along * sight
+        return across, seen_along * sight, distance
 
     while t < time_limit:
         hand.settle(t)
@@ -448,7 +469,7 @@ def run_trial(
                     memory.ee_turn = attempt_turn.copy()
                 phase, phase_since = "return", t
                 detour_goal = np.zeros(3)
-            elif t - phase_since > 3.0:
+            elif t - phase_since > 4.0:
                 detour_amp = min(detour_amp * 1.3, 0.25)
                 turn_amp = min(turn_amp * 1.3, 0.9)
                 phase_since, new_attempt = t, True
@@ -464,22 +485,28 @@ def run_trial(
             # Let go of the right trigger, press the left one and point the laser at R1.
             if t - phase_since > model.delay * 0.5:
                 phase, phase_since = "select", t
-                selection_done = t + model.selection_time
-                outcome.selections += 1
+                selection_done = t + (model.selection_time if not selected else 0.0)
+                outcome.selections += 0 if selected else 1
         elif phase == "select":
             if t >= selection_done:
-                if rng.random() < model.selection_miss:
+                if not selected and rng.random() < model.selection_miss:
                     selection_done = t + model.delay + model.selection_time
                     outcome.selections += 1
                 else:
                     phase, phase_since = "adjust", t
                     if outcome.adjustments > 0 and fraction < last_adjust_fraction + 0.01:
-                        # The last turn did not free the path: the other way, and further (the
-                        # first part only undoes the last turn).
-                        twist_sign = -twist_sign
+                        # The last turn did not free the path: further the same way once; then,
+                        # or when the group ran into a limit, the other way (and further: the
+                        # first part only undoes the last turns).
+                        tries_this_way += 1
+                        if blocked or tries_this_way >= 2:
+                            twist_sign = -twist_sign
+                            tries_this_way = 0
                         adjust_for = min(adjust_for * 1.6, 12.0)
                     last_adjust_fraction = fraction
                     flipped = False
+                    blocked = False
+                    selected = True
                     q_engaged = p_q.copy()
                     twist_from, twist_to, twist_at = twist_angle, twist_sign * model.twist, t
                     outcome.adjustments += 1
@@ -487,6 +514,7 @@ def run_trial(
             group = 0
             left_trigger = 1.0
             moved = float(np.max(np.abs(p_q - q_engaged)))
+            blocked = blocked or (moved >= 0.01 and p_status == "halt_joint_limit")
             if not flipped and t - phase_since > 0.6 + model.delay and moved < 0.01:
                 twist_sign, flipped, phase_since = -twist_sign, True, t
                 twist_from, twist_to, twist_at = twist_angle, twist_sign * model.twist, t
@@ -556,8 +584,7 @@ def run_trial(
             cross = error - along
             # Only errors above the dead zone are corrected: the lateral one in visual angle,
             # the depth one above the depth threshold.
-            across, in_depth = seen_error(cross, predicted)
-            distance = model.viewing_distance
+            across, in_depth, distance = seen_error(cross, predicted)
             correction = np.zeros(3)
             if float(np.linalg.norm(across)) > math.tan(model.dead_zone) * distance:
                 correction += model.gain * across
@@ -565,7 +592,7 @@ def run_trial(
                 correction += model.gain * in_depth
             if arc_goal >= length - 1e-9:
                 # The last approach: aim at the sphere itself (a discrete reach).
-                seen_across, seen_depth = seen_error(error, predicted)
+                seen_across, seen_depth, _ = seen_error(error, predicted)
                 along = model.gain * (seen_across + seen_depth)
                 correction = np.zeros(3)
             aim_d = along + correction

@@ -52,6 +52,12 @@ pub struct OperatorScript {
     pub adjust_time: f64,
     /// Most adjustments before giving up.
     pub max_adjustments: usize,
+    /// Direction (+1 or −1) of the first twist when the interface shows no hint; later ones
+    /// alternate. Searching tasks with both signs finds those freed either way.
+    pub first_twist: f64,
+    /// Whether to twist towards the interface's hint arrow when it shows one (this product's
+    /// feedback; the thesis' interface showed none).
+    pub follow_hint: bool,
 }
 
 impl Default for OperatorScript {
@@ -62,6 +68,8 @@ impl Default for OperatorScript {
             twist: 0.6,
             adjust_time: 3.0,
             max_adjustments: 6,
+            first_twist: 1.0,
+            follow_hint: true,
         }
     }
 }
@@ -161,12 +169,17 @@ pub fn run_trial(
                             {
                                 // Follow the interface's hint arrow; without one, alternate directions.
                                 let hint = f64::from(out.feedback.hints[0]);
+                                let first = if script.first_twist < 0.0 { -1.0 } else { 1.0 };
                                 let alternate = if result.adjustments % 2 == 0 {
-                                    1.0
+                                    first
                                 } else {
-                                    -1.0
+                                    -first
                                 };
-                                let direction = if hint == 0.0 { alternate } else { hint };
+                                let direction = if hint == 0.0 || !script.follow_hint {
+                                    alternate
+                                } else {
+                                    hint
+                                };
                                 phase = Phase::Adjust {
                                     since: t,
                                     direction,
