@@ -80,26 +80,26 @@ fn main() {
         let Some(ns) = finishes(&chain, &scenario, &script) else {
             continue;
         };
-        let mut robust = true;
+        // Why a candidate that stalls and finishes on the line is still turned down, if it is.
+        let mut failure = None;
         if margin > 0.0 {
             let along = (Vector3::from(end) - start).normalize();
             let side = along.cross(&Vector3::z()).normalize();
             let up = side.cross(&along);
-            for offset in [side, -side, up, -up] {
+            let off_line = [side, -side, up, -up].into_iter().any(|offset| {
                 let moved = Scenario {
                     path_end: (Vector3::from(end) + offset * margin).into(),
                     ..scenario.clone()
                 };
-                if stalls(&chain, &moved, &script, 0.4..=0.95).is_none()
+                stalls(&chain, &moved, &script, 0.4..=0.95).is_none()
                     || finishes(&chain, &moved, &script).is_none()
-                {
-                    robust = false;
-                    break;
-                }
+            });
+            if off_line {
+                failure = Some(format!("not {margin} m off the line"));
             }
         }
-        if robust && either {
-            robust = [1.0, -1.0].iter().all(|&first| {
+        if failure.is_none() && either {
+            let blind_either_way = [1.0, -1.0].iter().all(|&first| {
                 let blind = OperatorScript {
                     first_twist: first,
                     follow_hint: false,
@@ -108,9 +108,12 @@ fn main() {
                 };
                 finishes(&chain, &scenario, &blind).is_some()
             });
+            if !blind_either_way {
+                failure = Some("not after one blind turn either way".to_string());
+            }
         }
-        if !robust {
-            eprintln!("candidate {c}: stalls and finishes, but not {margin} m off the line");
+        if let Some(why) = failure {
+            eprintln!("candidate {c}: stalls and finishes, but {why}");
             continue;
         }
         println!(
@@ -126,14 +129,6 @@ fn main() {
     }
 }
 
-/// A fresh cycle at the scenario's start on the kinematic backend.
-fn cycle(chain: &Chain, scenario: &Scenario) -> Cycle {
-    Cycle::new(
-        Teleop::new(chain.clone(), TeleopConfig::default()).expect("default teleop config"),
-        Box::new(KinematicBackend::new(chain, &scenario.q_start())),
-    )
-}
-
 /// Where end-effector control alone stalls on A4 or A6 within `range` of the path, if it does.
 fn stalls(
     chain: &Chain,
@@ -141,14 +136,7 @@ fn stalls(
     script: &OperatorScript,
     range: std::ops::RangeInclusive<f64>,
 ) -> Option<(usize, f64)> {
-    let ee = run_trial(
-        &mut cycle(chain, scenario),
-        scenario,
-        Strategy::EndEffectorOnly,
-        script,
-        0.001,
-        &mut (),
-    );
+    let ee = trial(chain, scenario, Strategy::EndEffectorOnly, script);
     let joint = ee.stalled_joint?;
     let frac = ee.stall_fraction.unwrap_or(0.0);
     ((joint == 3 || joint == 5) && range.contains(&frac)).then_some((joint, frac))
@@ -156,13 +144,20 @@ fn stalls(
 
 /// The novel controller's trial, if it finishes the path.
 fn finishes(chain: &Chain, scenario: &Scenario, script: &OperatorScript) -> Option<TrialResult> {
-    let ns = run_trial(
-        &mut cycle(chain, scenario),
-        scenario,
-        Strategy::NullSpaceAdjust,
-        script,
-        0.001,
-        &mut (),
-    );
+    let ns = trial(chain, scenario, Strategy::NullSpaceAdjust, script);
     ns.completed.then_some(ns)
+}
+
+/// One scripted trial from the scenario's start, on a fresh kinematic cycle at 1 kHz.
+fn trial(
+    chain: &Chain,
+    scenario: &Scenario,
+    strategy: Strategy,
+    script: &OperatorScript,
+) -> TrialResult {
+    let mut cycle = Cycle::new(
+        Teleop::new(chain.clone(), TeleopConfig::default()).expect("default teleop config"),
+        Box::new(KinematicBackend::new(chain, &scenario.q_start())),
+    );
+    run_trial(&mut cycle, scenario, strategy, script, 0.001, &mut ())
 }

@@ -484,9 +484,10 @@ def run_trial(
         elif phase == "release_right":
             # Let go of the right trigger, press the left one and point the laser at R1.
             if t - phase_since > model.delay * 0.5:
-                phase, phase_since = "select", t
-                selection_done = t + (model.selection_time if not selected else 0.0)
-                outcome.selections += 0 if selected else 1
+                phase, phase_since, selection_done = "select", t, t
+                if not selected:
+                    selection_done += model.selection_time
+                    outcome.selections += 1
         elif phase == "select":
             if t >= selection_done:
                 if not selected and rng.random() < model.selection_miss:

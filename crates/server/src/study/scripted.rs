@@ -167,7 +167,8 @@ pub fn run_trial(
                             (Strategy::NullSpaceAdjust, Some(_))
                                 if result.adjustments < script.max_adjustments =>
                             {
-                                // Follow the interface's hint arrow; without one, alternate directions.
+                                // Follow the interface's hint arrow (if the script does); without
+                                // one, alternate directions from `first_twist`.
                                 let hint = f64::from(out.feedback.hints[0]);
                                 let first = if script.first_twist < 0.0 { -1.0 } else { 1.0 };
                                 let alternate = if result.adjustments % 2 == 0 {
