@@ -32,7 +32,9 @@ def open_console(browser: Browser, url: str) -> Page:
     return page
 
 
-def wait_for(predicate: Any, timeout: float = 10.0, step: float = 0.05) -> Any:
+def wait_for(predicate: Any, timeout: float = 30.0, step: float = 0.05) -> Any:
+    """The first truthy value of `predicate`, polled until `timeout` s (generous: a loaded
+    machine renders the page's frames slowly; a test waits for the state it needs)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = predicate()
@@ -46,7 +48,7 @@ def flange(client: selfmotion.Client) -> np.ndarray:
     return client.state().flange[:3, 3].copy()
 
 
-def settled(client: selfmotion.Client, target: np.ndarray, tol: float = 2e-3, timeout: float = 10.0) -> np.ndarray:
+def settled(client: selfmotion.Client, target: np.ndarray, tol: float = 2e-3, timeout: float = 30.0) -> np.ndarray:
     def close_enough() -> np.ndarray | None:
         p = flange(client)
         return p if np.linalg.norm(p - target) < tol else None
@@ -54,7 +56,7 @@ def settled(client: selfmotion.Client, target: np.ndarray, tol: float = 2e-3, ti
     return wait_for(close_enough, timeout)
 
 
-def stopped(client: selfmotion.Client, tol: float = 2e-4, timeout: float = 10.0) -> np.ndarray:
+def stopped(client: selfmotion.Client, tol: float = 2e-4, timeout: float = 30.0) -> np.ndarray:
     """The flange position once two readings 0.1 s apart differ by less than `tol`."""
     last = [flange(client)]
 

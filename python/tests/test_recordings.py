@@ -89,7 +89,12 @@ FOXGLOVE_CHANNELS = {"/tf": "FrameTransforms", "/scene": "SceneUpdate", "/log": 
 
 def _validate_every_message(path: Path) -> dict[str, int]:
     """Validates every message of `path` against the schema its file carries, and the Foxglove
-    channels' against Foxglove's published schemas (the vendored JSON); counts per topic."""
+    channels' against Foxglove's published schemas (the vendored JSON); counts per topic.
+
+    Each schema is checked against the Draft 7 meta-schema by `jsonschema`; the messages (some
+    10⁵ per demo file) by `jsonschema-rs`, another independent Draft 7 implementation, 14 times
+    faster here (a demo file: 1.9 s instead of 26 s)."""
+    import jsonschema_rs
     from jsonschema import Draft7Validator
 
     validators: dict[int, Any] = {}
@@ -104,9 +109,9 @@ def _validate_every_message(path: Path) -> dict[str, int]:
                     published = json.loads((FOXGLOVE_SCHEMAS / f"{FOXGLOVE_CHANNELS[channel.topic]}.json").read_text())
                     assert embedded == published, f"{channel.topic}: not Foxglove's published schema"
                     assert schema.name == published["title"]
-                validators[schema.id] = Draft7Validator(embedded)
+                validators[schema.id] = jsonschema_rs.Draft7Validator(embedded)
             errors = list(validators[schema.id].iter_errors(json.loads(message.data)))
-            assert not errors, f"{channel.topic}: {errors[0].message} at {list(errors[0].path)}"
+            assert not errors, f"{channel.topic}: {errors[0].message} at {list(errors[0].instance_path)}"
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     return counts
 

@@ -23,6 +23,8 @@ pub mod console;
 pub mod ipc;
 #[cfg(feature = "record")]
 pub mod record;
+#[cfg(feature = "ipc")]
+pub mod signals;
 
 pub use crate::core::config::{
     ClutchConfig, ConfigError, EndEffectorConfig, InputConfig, LimitPolicy, MonitorConfig,

@@ -129,30 +129,127 @@ fn unknown_config_key_is_an_error_naming_it() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Spawns `selfmotion ARGS` with stdout piped and waits (up to a minute: a busy machine may be
+/// slow to start it) for the first stdout line containing `ready`; the child and a reader of the
+/// rest of its output.
+fn spawn_until_ready(
+    args: &[&std::ffi::OsStr],
+    ready: &str,
+) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+    use std::io::BufRead;
+    let mut child = selfmotion()
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(line) if line.contains(ready) => return (child, rx),
+            Ok(_) => {}
+            Err(e) => {
+                let _ = child.kill();
+                panic!("no `{ready}` line from selfmotion {args:?}: {e}");
+            }
+        }
+    }
+}
+
+/// Sends every stray signal to `child` right after its start line, then SIGTERM; the output
+/// after the start line.
+fn stray_signals_then_sigterm(
+    mut child: std::process::Child,
+    rest: std::sync::mpsc::Receiver<String>,
+) -> String {
+    let pid = child.id() as i32;
+    // SIGHUP, SIGUSR1, SIGUSR2, SIGPIPE, SIGALRM, SIGTSTP, SIGPROF: none of them ends it.
+    for sig in [1, 10, 12, 13, 14, 20, 27] {
+        unsafe { kill(pid, sig) };
+    }
+    // Pending signals are delivered lowest number first, so a stray one that ended the process
+    // shows in its exit status whenever it is scheduled: no wall-clock window is needed.
+    unsafe { kill(pid, 15) };
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if std::time::Instant::now() > deadline {
+            // Stopped (SIGTSTP not ignored) or hung: end it and fail.
+            unsafe { kill(pid, 18) };
+            let _ = child.kill();
+            panic!("still running 60 s after SIGTERM");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert!(
+        status.success(),
+        "ended by a stray signal or failed: {status}"
+    );
+    rest.iter().collect::<Vec<_>>().join("\n")
+}
+
 #[test]
 fn console_ignores_stray_signals_and_stops_on_sigterm() {
     // A page directory of its own, so the test does not depend on the built page.
     let dir = std::env::temp_dir().join(format!("selfmotion-console-sig-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("index.html"), "<!doctype html><title>t</title>").unwrap();
-    let mut child = selfmotion()
-        .args(["console", "--bind", "127.0.0.1:0", "--web"])
-        .arg(&dir)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(500));
-    let pid = child.id() as i32;
-    // SIGHUP, SIGUSR1, SIGUSR2, SIGPIPE, SIGALRM, SIGTSTP, SIGPROF: none of them ends it.
-    for sig in [1, 10, 12, 13, 14, 20, 27] {
-        unsafe { kill(pid, sig) };
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
-    assert!(child.try_wait().unwrap().is_none(), "still running");
-    unsafe { kill(pid, 15) };
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("console stopped"));
+    let (child, rest) = spawn_until_ready(
+        &[
+            "console".as_ref(),
+            "--bind".as_ref(),
+            "127.0.0.1:0".as_ref(),
+            "--web".as_ref(),
+            dir.as_os_str(),
+        ],
+        "console: relaying",
+    );
+    let out = stray_signals_then_sigterm(child, rest);
+    assert!(out.contains("console stopped"), "{out}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn robot_sim_ignores_stray_signals_sent_right_after_its_start_line() {
+    let dir = std::env::temp_dir().join(format!("selfmotion-robot-sim-sig-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = format!("robot-sim-sig-{}", std::process::id());
+    let config = dir.join("config.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[services]\njoint_command = \"{p}/cmd\"\njoint_state = \"{p}/js\"\n\
+             input = \"{p}/input\"\nstate = \"{p}/state\"\nfeedback = \"{p}/feedback\"\n\
+             event = \"{p}/event\"\n"
+        ),
+    )
+    .unwrap();
+    let (child, rest) = spawn_until_ready(
+        &[
+            "robot-sim".as_ref(),
+            "--backend".as_ref(),
+            "kinematic".as_ref(),
+            "--config".as_ref(),
+            config.as_os_str(),
+        ],
+        "robot-sim:",
+    );
+    let out = stray_signals_then_sigterm(child, rest);
+    assert!(out.contains("robot-sim stopped"), "{out}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

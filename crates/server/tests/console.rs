@@ -85,8 +85,13 @@ fn malformed_frames_are_refused_with_a_code() {
     );
 }
 
-fn web_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("selfmotion-console-web-{}", std::process::id()));
+/// A page directory of the test `tag`'s own: tests run in parallel threads, and one directory
+/// rewritten by every test would hand a reader a half-written file.
+fn web_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "selfmotion-console-web-{}-{tag}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("index.html"), "<title>selfmotion console</title>").unwrap();
     std::fs::write(dir.join("main.js"), "console.log(1)").unwrap();
@@ -103,13 +108,15 @@ fn isolated_config(tag: &str) -> ServerConfig {
     c
 }
 
-/// A gateway on `bind` (port 0: any) for `config`'s services, serving [`web_dir`].
+/// A gateway on `bind` (port 0: any) for `config`'s services, serving a [`web_dir`] of its own.
 fn spawn(config: &ServerConfig, bind: &str) -> Console {
+    // The input service's name is unique per test: it names the page directory too.
+    let tag = config.services.input.replace('/', "-");
     Console::spawn(
         config,
         &ConsoleOptions {
             bind: bind.parse().unwrap(),
-            web: Some(web_dir()),
+            web: Some(web_dir(&tag)),
             ..Default::default()
         },
     )

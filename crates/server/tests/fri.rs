@@ -126,54 +126,57 @@ unsafe extern "C" {
     fn kill(pid: i32, sig: i32) -> i32;
 }
 
-/// Clutches once the server is ready for a fresh clutch and moves the hand `dz` up over 1 s;
-/// returns the worst |q − q_cmd| while moving and the flange displacement. If the session
-/// degrades mid-motion (the simulated controller judges quality from reply timing, and this
-/// machine is shared), the operator lets go and does the motion again — up to three times.
-fn teleoperate(client: &mut Client, dz: f64) -> (f64, f64) {
-    let mut last_attempt = (0.0, 0.0);
-    for _ in 0..3 {
-        match attempt(client, dz) {
-            Ok(result) => return result,
-            Err(partial) => last_attempt = partial,
-        }
-    }
-    last_attempt
+/// What [`teleoperate`] saw.
+struct Motion {
+    /// The worst |q − q_cmd| while in end-effector mode, rad.
+    worst: f64,
+    /// How far the flange moved from where the first clutch found it, m.
+    moved: f64,
+    /// How often the session degraded mid-motion (the operator let go and clutched again).
+    interruptions: u32,
 }
 
-fn attempt(client: &mut Client, dz: f64) -> Result<(f64, f64), (f64, f64)> {
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let mut pressed_at: Option<Instant> = None;
-    let mut start = None;
-    let mut worst: f64 = 0.0;
+/// The 1, 5 and 15 minute load averages, for a verdict that depends on the machine.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg").unwrap_or_default()
+}
+
+/// Moves the flange `dz` up by a clutched hand motion (the hand rises at `dz` per second), and
+/// carries on until the flange is within 1 mm of its target: if the session degrades mid-motion
+/// (the simulated controller judges quality from reply timing, and this machine is shared), the
+/// operator lets go and clutches again for the rest of the way. No wall-clock window decides the
+/// verdict: the deadline (120 s) is only there so a broken link fails instead of hanging.
+fn teleoperate(client: &mut Client, dz: f64) -> Motion {
+    let deadline = Instant::now() + Duration::from_secs(120);
     let hold = [
         StatusCode::BackendFault,
         StatusCode::Resynced,
         StatusCode::ReclutchRequired,
         StatusCode::NoInput,
     ];
+    let mut motion = Motion {
+        worst: 0.0,
+        moved: 0.0,
+        interruptions: 0,
+    };
+    let mut origin = None;
+    // The clutch in progress: when it engaged and the flange height it should bring.
+    let mut pressed: Option<(Instant, f64)> = None;
+    let mut settled_since: Option<Instant> = None;
     while Instant::now() < deadline {
         let s = client.state().unwrap();
+        let flange = s.flange.translation.vector;
+        let start = *origin.get_or_insert(flange);
+        motion.moved = (flange - start).norm();
+        let target_z = start.z + dz;
         let ready = !hold.contains(&s.status.code);
-        if ready && pressed_at.is_none() {
-            pressed_at = Some(Instant::now());
-            start = Some(s.flange.translation.vector);
-        }
-        let (trigger, z) = match pressed_at {
-            Some(t) => (1.0, 1.0 + dz * t.elapsed().as_secs_f64().min(1.0)),
-            None => (0.0, 1.0),
-        };
-        client
-            .send(
-                Some(Hand::at([0.3, -0.2, z], [0.0, 0.0, 0.0, 1.0], trigger)),
-                None,
-                None,
-            )
-            .unwrap();
-        if let Some(t) = pressed_at {
-            let moved = (s.flange.translation.vector - start.unwrap()).norm();
-            if hold.contains(&s.status.code) {
-                // Interrupted: let go (the hand returns to the start height) and try again.
+        match pressed {
+            None if ready => pressed = Some((Instant::now(), target_z - flange.z)),
+            Some(_) if hold.contains(&s.status.code) => {
+                // Interrupted: let go (the hand returns to the start height) and clutch again.
+                motion.interruptions += 1;
+                pressed = None;
+                settled_since = None;
                 for _ in 0..50 {
                     client
                         .send(
@@ -184,20 +187,47 @@ fn attempt(client: &mut Client, dz: f64) -> Result<(f64, f64), (f64, f64)> {
                         .unwrap();
                     std::thread::sleep(Duration::from_millis(2));
                 }
-                return Err((worst, moved));
+                continue;
             }
-            if s.mode == selfmotion_server::Mode::EndEffector {
-                for i in 0..7 {
-                    worst = worst.max((s.q[i] - s.q_cmd[i]).abs());
+            _ => {}
+        }
+        let (trigger, z) = match pressed {
+            Some((t, rest)) => {
+                let rise = (dz.abs() * t.elapsed().as_secs_f64()).min(rest.abs());
+                (1.0, 1.0 + rise.copysign(rest))
+            }
+            None => (0.0, 1.0),
+        };
+        client
+            .send(
+                Some(Hand::at([0.3, -0.2, z], [0.0, 0.0, 0.0, 1.0], trigger)),
+                None,
+                None,
+            )
+            .unwrap();
+        if pressed.is_some() && s.mode == selfmotion_server::Mode::EndEffector {
+            for i in 0..7 {
+                motion.worst = motion.worst.max((s.q[i] - s.q_cmd[i]).abs());
+            }
+            // Done once the flange has stayed within 1 mm of the target for 0.2 s.
+            if (flange.z - target_z).abs() < 1e-3 {
+                let since = *settled_since.get_or_insert_with(Instant::now);
+                if since.elapsed() > Duration::from_millis(200) {
+                    return motion;
                 }
-            }
-            if t.elapsed() > Duration::from_millis(1500) {
-                return Ok((worst, moved));
+            } else {
+                settled_since = None;
             }
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    panic!("the arm never became commandable");
+    panic!(
+        "the flange never reached its target: moved {} m of {dz} after {} interruptions \
+         (load average {})",
+        motion.moved,
+        motion.interruptions,
+        load_average()
+    );
 }
 
 fn run_motion(framing: &str, period: &str) {
@@ -206,7 +236,7 @@ fn run_motion(framing: &str, period: &str) {
         &["--version", framing, "--period-ms", period],
     );
     let mut client = pair.client();
-    let (worst, moved) = teleoperate(&mut client, 0.05);
+    let motion = teleoperate(&mut client, 0.05);
     // The robot's own report reaches the state: commanding, quality GOOD or better.
     let raw = *client.latest_state().unwrap();
     assert_eq!(raw.has_robot_report, 1);
@@ -215,14 +245,18 @@ fn run_motion(framing: &str, period: &str) {
     assert_eq!((raw.robot_safety, raw.robot_drives_active), (0, 1));
     let summary = pair.stop();
     assert!(
-        (moved - 0.05).abs() < 0.005,
-        "{framing} at {period} ms: the flange moved {moved} m ({summary})"
+        (motion.moved - 0.05).abs() < 0.002,
+        "{framing} at {period} ms: the flange moved {} m ({summary})",
+        motion.moved
     );
     // The measured joints are one robot period behind the command at most.
     let bound = 0.002 + 3.2 * 0.001 * period.parse::<f64>().unwrap();
     assert!(
-        worst < bound,
-        "{framing} at {period} ms: tracking {worst} rad"
+        motion.worst < bound,
+        "{framing} at {period} ms: tracking {} rad ({} interruptions, load average {})",
+        motion.worst,
+        motion.interruptions,
+        load_average()
     );
     assert!(summary.contains("0 commands rejected"), "{summary}");
 }
@@ -395,9 +429,13 @@ fn one_percent_packet_loss_still_commands_the_arm() {
     // this shared machine's scheduling: a reply counts as late after 5 ms.
     let pair = Pair::start("loss1", &["--loss", "0.005", "--late-after-ms", "5"]);
     let mut client = pair.client();
-    let (_, moved) = teleoperate(&mut client, 0.05);
+    let motion = teleoperate(&mut client, 0.05);
     let summary = pair.stop();
-    assert!(moved > 0.03, "moved {moved} m at 1 % loss ({summary})");
+    assert!(
+        (motion.moved - 0.05).abs() < 0.002,
+        "moved {} m at 1 % loss ({summary})",
+        motion.moved
+    );
     assert!(summary.contains("0 commands rejected"), "{summary}");
 }
 

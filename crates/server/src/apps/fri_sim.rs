@@ -194,7 +194,7 @@ pub fn fri_sim(
     // Non-blocking, waited on with ppoll: socket timeouts tick in jiffies (4 ms on many
     // kernels), far coarser than a period.
     socket.set_nonblocking(true)?;
-    super::signals::handle_termination();
+    // The signal handling is installed by the command line, before anything else.
     let mut rng = fastrand::Rng::with_seed(options.seed);
     let velocity = joint_vector(chain.velocity_limits());
     let (lower, upper) = (joint_vector(chain.lower()), joint_vector(chain.upper()));

@@ -12,4 +12,4 @@ pub mod probe;
 pub mod robot_sim;
 pub mod serve;
 pub mod session;
-pub mod signals;
+pub use crate::signals;

@@ -6,16 +6,23 @@ use std::time::{Duration, Instant};
 
 use super::build::simulated_backend;
 use super::serve::ServeError;
-use super::signals::ignore_stray_signals;
+use super::signals::handle_termination;
 use crate::config::ServerConfig;
 use crate::core::config::ConfigError;
 use crate::ipc::services::{RobotPorts, open_node, wait_until};
 use crate::wire::{MAX_JOINTS, MeasuredStateMsg};
 
 /// Runs the simulated robot until SIGINT/SIGTERM or `max_duration` (other signals are
-/// ignored); returns the periods run.
+/// ignored); returns the periods run. `ready` gets the start line once the signal handling is in
+/// place and the ports are open (a signal sent after that line is handled as documented).
 /// `config.backend` picks the simulation (`external` is refused: this *is* the external robot).
-pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Result<u64, ServeError> {
+pub fn robot_sim(
+    config: &ServerConfig,
+    max_duration: Option<Duration>,
+    ready: impl FnOnce(&str),
+) -> Result<u64, ServeError> {
+    // Signal handling before anything else: only SIGINT and SIGTERM stop it.
+    handle_termination();
     let chain = config.chain()?;
     let q0 = config.q_start(&chain)?;
     let mut robot = simulated_backend(config, &chain, &q0)?.ok_or_else(|| {
@@ -25,8 +32,11 @@ pub fn robot_sim(config: &ServerConfig, max_duration: Option<Duration>) -> Resul
         })
     })?;
     let node = open_node()?;
-    ignore_stray_signals();
     let ports = RobotPorts::open(&node, &config.services)?;
+    ready(&format!(
+        "robot-sim: {} arm on `{}` → `{}`",
+        config.backend, config.services.joint_command, config.services.joint_state
+    ));
     let period = Duration::from_secs_f64(config.period());
     let start = Instant::now();
     let mut deadline = start;

@@ -20,6 +20,9 @@ pub struct Args {
 
 /// Runs the gateway until `--duration`, SIGINT or SIGTERM.
 pub fn run(args: Args) -> Result<(), String> {
+    // Only SIGINT and SIGTERM stop the gateway; other signals are ignored — from the start, so a
+    // signal sent after the start line below is always handled that way.
+    crate::apps::signals::handle_termination();
     let c = load_config(args.config.as_ref())?;
     let max = duration(args.duration)?;
     let _console = args.console_args.start(&c)?;
@@ -27,8 +30,6 @@ pub fn run(args: Args) -> Result<(), String> {
         "console: relaying to the server on `{}` (start it with `selfmotion serve`)",
         c.services.input
     );
-    // Only SIGINT and SIGTERM stop the gateway; other signals are ignored.
-    crate::apps::signals::handle_termination();
     let start = std::time::Instant::now();
     loop {
         std::thread::sleep(std::time::Duration::from_millis(50));

@@ -63,6 +63,8 @@ pub struct Args {
 
 /// Runs the simulated controller and prints its summary.
 pub fn run(args: Args) -> Result<(), String> {
+    // Only SIGINT and SIGTERM stop the simulator, from before its start line on.
+    crate::apps::signals::handle_termination();
     let mut c = load_config(args.config.as_ref())?;
     c.backend = args.backend.unwrap_or(BackendKind::Kinematic);
     let framing = match args.version.as_str() {

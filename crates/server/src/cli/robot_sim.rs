@@ -26,11 +26,8 @@ pub fn run(args: Args) -> Result<(), String> {
     let mut c = load_config(args.config.as_ref())?;
     c.backend = args.backend.unwrap_or(BackendKind::Rapier);
     let max = duration(args.duration)?;
-    println!(
-        "robot-sim: {} arm on `{}` → `{}`",
-        c.backend, c.services.joint_command, c.services.joint_state
-    );
-    let periods = crate::apps::robot_sim::robot_sim(&c, max).map_err(|e| e.to_string())?;
+    let periods = crate::apps::robot_sim::robot_sim(&c, max, |line| println!("{line}"))
+        .map_err(|e| e.to_string())?;
     println!("robot-sim stopped after {periods} periods");
     Ok(())
 }

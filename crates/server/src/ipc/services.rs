@@ -60,13 +60,15 @@ fn name(s: &str) -> Result<ServiceName, IpcError> {
     s.try_into().map_err(ipc("service name"))
 }
 
-/// A node for this process (iceoryx2's log set to errors only). The node catches SIGINT and
-/// SIGTERM, and [`Node::wait`] reports them.
+/// A node for this process (iceoryx2's log set to errors only), with iceoryx2's own signal
+/// handling disabled: the processes that stop on SIGINT/SIGTERM install
+/// [`handle_termination`](crate::signals::handle_termination) (read by [`wait_until`]), and a
+/// client's process keeps its signals as they are.
 pub fn open_node() -> Result<Node<ipc::Service>, IpcError> {
     set_log_level(LogLevel::Error);
     remove_dead_nodes();
     NodeBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(ipc("node"))
 }
@@ -83,18 +85,22 @@ fn remove_dead_nodes() {
 }
 
 /// Sleeps on `node` until `deadline`; returns `false` when SIGINT or SIGTERM asked the process
-/// to stop. Any other signal that interrupts the sleep is ignored and the sleep retried.
+/// to stop ([`handle_termination`](crate::signals::handle_termination)). Any other signal that
+/// interrupts the sleep is ignored and the sleep retried.
 pub fn wait_until(node: &Node<ipc::Service>, deadline: Instant) -> bool {
     loop {
+        if crate::signals::stop_requested() {
+            return false;
+        }
         let wait = deadline.saturating_duration_since(Instant::now());
         match node.wait(wait) {
-            Ok(()) => return true,
+            Ok(()) => return !crate::signals::stop_requested(),
             Err(NodeWaitFailure::TerminationRequest) => return false,
-            // A signal interrupted the sleep: SIGINT/SIGTERM show as a termination request on
-            // the next call; anything else (SIGCONT, SIGWINCH, …) is retried.
+            // A signal interrupted the sleep: SIGINT/SIGTERM set the flag read above; anything
+            // else (SIGCONT, SIGWINCH, …) is retried.
             Err(_) => {
                 if Instant::now() >= deadline {
-                    return node.wait(Duration::ZERO).is_ok();
+                    return !crate::signals::stop_requested();
                 }
             }
         }

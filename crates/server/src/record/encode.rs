@@ -11,10 +11,27 @@ use super::messages::{
     JointState, KeyValuePair, LinePrimitive, LogMessage, Pose, Quaternion, RobotDescription,
     SceneEntity, SceneUpdate, SizedPrimitive, Stamp, StateRecord, TextPrimitive, Vector3,
 };
-use super::writer::Record;
 use crate::core::config::{ObstacleConfig, ObstacleShape};
 use crate::study::scenario::Scenario;
-use crate::wire::RobotStateMsg;
+use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
+
+/// One record the loop hands to the writer.
+// Fixed-size, unboxed on purpose: the real-time loop must not allocate to record.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+pub enum Record {
+    /// An operator input, with the server time it was received.
+    Input {
+        /// Server time, s.
+        t: f64,
+        /// The message.
+        msg: OperatorInputMsg,
+    },
+    /// A robot state (also drives `/tf`).
+    State(RobotStateMsg),
+    /// Operator feedback.
+    Feedback(FeedbackMsg),
+}
 
 /// A channel of a recording; its index in [`channel_schemas`](super::channel_schemas).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -20,9 +20,9 @@ use thiserror::Error;
 
 use selfmotion_kinematics::Chain;
 
-use super::encode::{CHANNELS, Channel, Encoder, Scene};
+use super::encode::{CHANNELS, Channel, Encoder, Record, Scene};
 use super::ring::{Consumer, Producer, ring};
-use super::writer::{Record, channel_schemas, unix_now_ns};
+use super::writer::{channel_schemas, unix_now_ns};
 use crate::cycle::{CycleReport, CycleSink};
 use crate::wire::OperatorInputMsg;
 

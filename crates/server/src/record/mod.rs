@@ -13,13 +13,13 @@ pub mod reader;
 pub(crate) mod ring;
 pub mod writer;
 
-pub use encode::{CHANNELS, Channel, Scene, ScenePath};
+pub use encode::{CHANNELS, Channel, Record, Scene, ScenePath};
 #[cfg(feature = "live")]
 pub use live::{LiveError, LiveSetup, LiveSummary, LiveView};
 pub use reader::{ChannelTable, Log, LogError, read_log};
 pub use writer::{
-    FLUSH_INTERVAL, Failure, LIBRARY, RECORDING_METADATA, Record, Recorder, RecorderError,
-    RecordingSetup, RecordingSummary, SESSION_METADATA, channel_schemas,
+    FLUSH_INTERVAL, Failure, LIBRARY, RECORDING_METADATA, Recorder, RecorderError, RecordingSetup,
+    RecordingSummary, SESSION_METADATA, channel_schemas,
 };
 
 use crate::cycle::{CycleReport, CycleSink};

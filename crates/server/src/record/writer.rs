@@ -33,13 +33,12 @@ use thiserror::Error;
 
 use selfmotion_kinematics::Chain;
 
-use super::encode::{CHANNELS, Channel, Encoder, Scene};
+use super::encode::{CHANNELS, Channel, Encoder, Record, Scene};
 use super::messages::{
     FOXGLOVE_FRAME_TRANSFORMS, FOXGLOVE_LOG, FOXGLOVE_SCENE_UPDATE, FeedbackRecord, InputRecord,
     JointState, RobotDescription, StateRecord, schema_for,
 };
 use super::ring::{Consumer, Producer, ring};
-use crate::wire::{FeedbackMsg, OperatorInputMsg, RobotStateMsg};
 
 /// How often the writer writes a chunk to disk at the latest (the most a crash loses).
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
@@ -53,24 +52,6 @@ pub const LIBRARY: &str = concat!("selfmotion ", env!("CARGO_PKG_VERSION"));
 
 /// Name of the MCAP metadata record with the caller's key/value pairs (study, participant, …).
 pub const SESSION_METADATA: &str = "selfmotion.session";
-
-/// One record the loop hands to the writer.
-// Fixed-size, unboxed on purpose: the real-time loop must not allocate to record.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy)]
-pub enum Record {
-    /// An operator input, with the server time it was received.
-    Input {
-        /// Server time, s.
-        t: f64,
-        /// The message.
-        msg: OperatorInputMsg,
-    },
-    /// A robot state (also drives `/tf`).
-    State(RobotStateMsg),
-    /// Operator feedback.
-    Feedback(FeedbackMsg),
-}
 
 /// Why recording could not start or finish.
 #[derive(Debug, Error)]

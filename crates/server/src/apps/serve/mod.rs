@@ -20,7 +20,7 @@ use selfmotion_kinematics::Chain;
 #[cfg(feature = "live")]
 use super::build::recording_scene;
 use super::build::{simulated_backend, start_recorder};
-use super::signals::ignore_stray_signals;
+use super::signals::handle_termination;
 use crate::config::ServerConfig;
 use crate::core::MeasuredState;
 use crate::core::config::ConfigError;
@@ -128,6 +128,8 @@ pub fn serve_with(
     options: &ServeOptions,
     status_line: impl FnMut(&str) + Send + 'static,
 ) -> Result<ServeSummary, ServeError> {
+    // Signal handling before anything else: only SIGINT and SIGTERM stop it.
+    handle_termination();
     let mut status_line = status_line;
     let record = options.record.as_deref();
     let max_duration = options.max_duration;
@@ -135,7 +137,6 @@ pub fn serve_with(
     let q0 = config.q_start(&chain)?;
     let names = &config.services;
     let node = open_node()?;
-    ignore_stray_signals();
     let mut ports = ServerPorts::open(&node, names, config.loop_.max_inputs_per_cycle)?;
     let backend: Box<dyn Backend> = match (simulated_backend(config, &chain, &q0)?, config.backend)
     {

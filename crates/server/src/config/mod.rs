@@ -1,6 +1,12 @@
-//! The `selfmotion` server's TOML configuration: plain data, one type per concern, every
-//! default built in, deserialised directly. Building things from it (the robot model, the
-//! backends, the recorder) is done in [`apps`](crate::apps).
+//! Every setting, in one home: the `selfmotion` server's TOML configuration — plain data, one
+//! type per concern, every default built in, deserialised directly. [`teleop`] holds the core's
+//! own sections (`[teleop.*]`, `[[obstacles]]`; re-exported as `core::config`); this file the
+//! server's (`[robot]`, `[simulation]`, `[loop]`, `[services]`, `[recording]`, `[fri]`).
+//! Building things from it (the robot model, the backends, the recorder) is done in
+//! [`apps`](crate::apps); the core itself from [`ServerConfig::teleop`] (in `core`, so these
+//! settings import nothing of what they configure).
+
+pub mod teleop;
 
 use std::path::PathBuf;
 
@@ -8,9 +14,8 @@ use serde::Deserialize;
 
 use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP};
 
-use crate::core::Teleop;
-use crate::core::config::{ConfigError, ObstacleConfig, TeleopConfig, validate_obstacles};
 use crate::study::scenario::Scenario;
+use teleop::{ConfigError, ObstacleConfig, TeleopConfig, validate_obstacles};
 
 /// Which robot the server drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -449,12 +454,6 @@ impl ServerConfig {
         })?;
         self.teleop.validate(chain.dof())?;
         Ok(chain)
-    }
-
-    /// The teleoperation core for `chain` with `teleop` settings (this configuration's, or a
-    /// variant of them) and this configuration's obstacles.
-    pub fn teleop(&self, chain: &Chain, teleop: &TeleopConfig) -> Result<Teleop, ConfigError> {
-        Teleop::with_obstacles(chain.clone(), teleop.clone(), &self.obstacles)
     }
 
     /// The start configuration, radians.

@@ -1,8 +1,15 @@
-//! Signals: only SIGINT and SIGTERM stop `serve`, `console` and `robot-sim`. Every other signal
-//! whose default action would end, stop or interrupt the process is ignored, so a stray
-//! SIGUSR1, SIGHUP, SIGPROF or Ctrl-Z (SIGTSTP) neither kills the loop nor ends it cleanly
+//! Signals: only SIGINT and SIGTERM stop `serve`, `console`, `robot-sim` and `fri-sim`. Every
+//! other signal whose default action would end, stop or interrupt the process is ignored, so a
+//! stray SIGUSR1, SIGHUP, SIGPROF or Ctrl-Z (SIGTSTP) neither kills the loop nor ends it cleanly
 //! by mistake. SIGSTOP and SIGKILL cannot be ignored: after SIGSTOP/SIGCONT the loop carries on,
 //! holding (its pacer sees the stall).
+//!
+//! Each of these processes calls [`handle_termination`] before anything else, so a signal sent
+//! once it has printed its start line is always handled as said here. The handlers are this
+//! module's own, not iceoryx2's: iceoryx2 keeps only the *last* signal it caught, so a SIGTERM
+//! followed by any other signal before the loop looked was lost (seen with a burst of signals),
+//! and its nodes are opened with its signal handling disabled (a Python process using the
+//! `Client` keeps its own Ctrl-C).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -25,8 +32,7 @@ const STRAY: [libc::c_int; 14] = [
     libc::SIGCONT,
 ];
 
-/// Ignores every stray signal (call after the iceoryx2 node is created, which handles SIGINT
-/// and SIGTERM).
+/// Ignores every stray signal.
 pub fn ignore_stray_signals() {
     for sig in STRAY {
         // SAFETY: SIG_IGN is a valid disposition for each of these catchable signals.
@@ -42,9 +48,12 @@ extern "C" fn request_stop(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
 
-/// For processes without an iceoryx2 node of their own (the console gateway): SIGINT and
-/// SIGTERM set a flag that [`stop_requested`] reads; stray signals are ignored.
+/// SIGINT and SIGTERM set a flag that [`stop_requested`] reads (and that
+/// [`wait_until`](crate::ipc::services::wait_until) wakes on); stray signals are ignored. Call it
+/// first thing in a run: it clears the flag, so a run in a process that ran one before (a Python
+/// script calling the command line twice) starts unstopped.
 pub fn handle_termination() {
+    STOP.store(false, Ordering::SeqCst);
     ignore_stray_signals();
     for sig in [libc::SIGINT, libc::SIGTERM] {
         // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
