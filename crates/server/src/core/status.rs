@@ -1,4 +1,16 @@
 //! Status codes a control cycle reports: why input was refused or why the arm stopped.
+//!
+//! One status per cycle, decided in one place by this precedence (highest first):
+//! 1. a hold, the first stage's that found one: `invalid_period`, `measured_state_invalid`; a
+//!    re-sync (`loop_stalled` or another requested reason, `resynced` after a fault,
+//!    `tracking_deviation`); `collision` on a new contact; the input's refusal (`input_*`),
+//!    `backend_fault`, `no_input`, `input_timeout`;
+//! 2. the mode's own: in Hold `collision` (waiting for a fresh clutch in contact),
+//!    `reclutch_required`, `no_group_selected` or `ok`; while moving the controller's
+//!    `halt_joint_limit`, `halt_singularity`, `joint_limit_active`, `singularity_damped` or `ok`;
+//! 3. while moving, over `ok` and `cartesian_speed_limited` only: `clearance_stop` /
+//!    `clearance_near`, else `contact_escape` while backing out of a contact;
+//! 4. `cartesian_speed_limited` over `ok`.
 
 use super::clearance::Body;
 
