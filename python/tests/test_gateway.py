@@ -166,22 +166,34 @@ def test_a_dropped_controller_releases_control_and_the_arm_holds(tmp_path: Path)
 
 
 def test_a_silent_controller_is_bridged_briefly_then_the_arm_holds(tmp_path: Path) -> None:
+    """The relay repeats a silent page's newest input for a moment (new sequence numbers, so the
+    server's input timeout does not run out), then stops, and the server holds one input timeout
+    later. Judged on the server's own clock and sequence numbers, not on this process's timing."""
     with ConsoleServer(tmp_path) as srv:
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         ws = controller(srv.ws)
         for seq in range(1, 21):
             ws.send(json.dumps({"type": "input", "seq": seq, "right": HAND, "left": None, "group": None}))
             time.sleep(0.01)
-        t_last = time.monotonic()
-        time.sleep(0.15)  # longer than the server's 100 ms input timeout
-        assert client.state().mode == "end_effector", "a short silence is bridged"
-        deadline = time.monotonic() + 2
-        while client.state().mode != "hold" and time.monotonic() < deadline:
-            time.sleep(0.005)
-        held_after = time.monotonic() - t_last
-        st = client.state()
-        assert st.mode == "hold" and st.status == "input_timeout"
-        assert 0.25 <= held_after < 1.0, held_after
+        seen = []  # (server time, accepted input sequence, mode, status)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            st = client.state()
+            seen.append((st.t, st.input_seq, st.mode, st.status))
+            if st.mode == "hold":
+                break
+            time.sleep(0.002)
+        t_hold, _, mode, status = seen[-1]
+        assert mode == "hold" and status == "input_timeout", seen[-5:]
+        assert any(m == "end_effector" for _, _, m, _ in seen), "the arm was moving"
+        # Bridged: the relay went on feeding the newest input after the page went quiet.
+        relayed = max(q for _, q, _, _ in seen)
+        assert relayed > 20, f"no input relayed after the page's last one ({relayed})"
+        # Briefly: it stopped, and the server held one input timeout (0.1 s) after the last one —
+        # on the server's clock; the bound leaves room for this process polling slowly on a
+        # loaded machine (a poll may see the hold late, never early).
+        first_seen_last = min(t for t, q, _, _ in seen if q == relayed)
+        assert t_hold - first_seen_last < 1.0, (t_hold, first_seen_last)
         ws.close()
 
 

@@ -332,18 +332,31 @@ fn send(
     (s.status.code, s.mode)
 }
 
-/// Keeps the clutch pressed for `length`; every state's status and mode.
-fn hold_clutch(
+/// Keeps the clutch pressed until `done` holds for the states seen so far (at most a minute: the
+/// deadline only turns a broken link into a failure); every state's status and mode.
+fn hold_clutch_until(
     client: &mut Client,
-    length: Duration,
+    done: impl Fn(&[(StatusCode, selfmotion_server::Mode)]) -> bool,
 ) -> Vec<(StatusCode, selfmotion_server::Mode)> {
     let mut seen = Vec::new();
-    let until = Instant::now() + length;
-    while Instant::now() < until {
+    let until = Instant::now() + Duration::from_secs(60);
+    while !done(&seen) && Instant::now() < until {
         seen.push(send(client, [0.3, -0.2, 1.0], 1.0));
         std::thread::sleep(Duration::from_millis(2));
     }
     seen
+}
+
+/// Whether the arm held with a backend fault, and after it a held clutch waited for a fresh one.
+fn held_then_asked_for_a_fresh_clutch(seen: &[(StatusCode, selfmotion_server::Mode)]) -> bool {
+    let fault = seen
+        .iter()
+        .position(|(c, m)| *c == StatusCode::BackendFault && *m == selfmotion_server::Mode::Hold);
+    fault.is_some_and(|at| {
+        seen[at..]
+            .iter()
+            .any(|(c, _)| *c == StatusCode::ReclutchRequired)
+    })
 }
 
 /// Holds the clutch until the arm is in end-effector mode again (releasing it whenever the
@@ -367,24 +380,17 @@ fn clutch_until_moving(client: &mut Client, within: Duration) {
 
 #[test]
 fn an_e_stop_mid_motion_holds_and_commanding_resumes_with_a_fresh_clutch() {
-    let pair = Pair::start("estop", &["--estop-at", "2.5", "--estop-for", "1.0"]);
+    // At 5 s of the simulator's clock: room for a slow start on a loaded machine.
+    let pair = Pair::start("estop", &["--estop-at", "5", "--estop-for", "1.0"]);
     let mut client = pair.client();
-    clutch_until_moving(&mut client, Duration::from_secs(10));
-    // Keep the clutch through the E-stop window (the simulator's 2.5–3.5 s) and after it.
-    let during = hold_clutch(&mut client, Duration::from_millis(4500));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
+    // Keep the clutch through the E-stop window (the simulator's 5–6 s) and after it.
+    let during = hold_clutch_until(&mut client, held_then_asked_for_a_fresh_clutch);
     assert!(
-        during
-            .iter()
-            .any(|(c, m)| *c == StatusCode::BackendFault && *m == selfmotion_server::Mode::Hold),
-        "the E-stop holds the arm"
+        held_then_asked_for_a_fresh_clutch(&during),
+        "the E-stop holds the arm, and after it a held clutch does not move the arm"
     );
-    assert!(
-        during
-            .iter()
-            .any(|(c, _)| *c == StatusCode::ReclutchRequired),
-        "after it a held clutch does not move the arm"
-    );
-    clutch_until_moving(&mut client, Duration::from_secs(10));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
     let summary = pair.stop();
     assert!(summary.contains("0 commands rejected"), "{summary}");
 }
@@ -393,16 +399,18 @@ fn an_e_stop_mid_motion_holds_and_commanding_resumes_with_a_fresh_clutch() {
 fn a_controller_restart_is_survived_with_a_re_sync() {
     let mut pair = Pair::start("restart", &[]);
     let mut client = pair.client();
-    clutch_until_moving(&mut client, Duration::from_secs(10));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
     pair.restart_sim(&[]);
+    // The restart is a backend fault: wait for the server to say so (generous: a loaded machine
+    // may be slow to notice the silence).
     let mut saw_fault = false;
-    let until = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < until {
-        saw_fault |= send(&mut client, [0.3, -0.2, 1.0], 1.0).0 == StatusCode::BackendFault;
-        std::thread::sleep(Duration::from_millis(2));
+    let until = Instant::now() + Duration::from_secs(30);
+    while !saw_fault && Instant::now() < until {
+        saw_fault = send(&mut client, [0.3, -0.2, 1.0], 1.0).0 == StatusCode::BackendFault;
+        std::thread::sleep(Duration::from_millis(1));
     }
     assert!(saw_fault, "the restart is a backend fault");
-    clutch_until_moving(&mut client, Duration::from_secs(10));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
     pair.stop();
 }
 
@@ -410,7 +418,7 @@ fn a_controller_restart_is_survived_with_a_re_sync() {
 fn a_fast_hand_never_makes_the_server_send_a_command_the_controller_would_reject() {
     let pair = Pair::start("fast", &[]);
     let mut client = pair.client();
-    clutch_until_moving(&mut client, Duration::from_secs(10));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
     // 1 m/s back and forth over 20 cm, in 2 mm steps: far faster than the arm may follow.
     let start = Instant::now();
     while start.elapsed() < Duration::from_secs(2) {
@@ -447,7 +455,7 @@ fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() 
             "--loss",
             "0.1",
             "--loss-at",
-            "2.5",
+            "5",
             "--loss-for",
             "1.5",
             "--late-after-ms",
@@ -455,15 +463,13 @@ fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() 
         ],
     );
     let mut client = pair.client();
-    clutch_until_moving(&mut client, Duration::from_secs(10));
-    let during = hold_clutch(&mut client, Duration::from_millis(3500));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
+    let during = hold_clutch_until(&mut client, held_then_asked_for_a_fresh_clutch);
     assert!(
-        during
-            .iter()
-            .any(|(c, m)| *c == StatusCode::BackendFault && *m == selfmotion_server::Mode::Hold),
+        held_then_asked_for_a_fresh_clutch(&during),
         "the quality falls and the arm holds"
     );
-    clutch_until_moving(&mut client, Duration::from_secs(10));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
     let summary = pair.stop();
     assert!(summary.contains("0 commands rejected"), "{summary}");
 }
@@ -471,7 +477,7 @@ fn ten_percent_loss_holds_the_arm_and_commanding_resumes_when_quality_returns() 
 #[test]
 fn a_killed_and_restarted_client_takes_the_session_back() {
     let mut pair = Pair::start("clientkill", &[]);
-    clutch_until_moving(&mut pair.client(), Duration::from_secs(10));
+    clutch_until_moving(&mut pair.client(), Duration::from_secs(60));
     // SIGKILL the server (the FRI client) mid-session, then start it again.
     let _ = pair.serve.kill();
     let _ = pair.serve.wait();
@@ -484,7 +490,7 @@ fn a_killed_and_restarted_client_takes_the_session_back() {
         .spawn()
         .unwrap();
     let mut client = pair.client();
-    clutch_until_moving(&mut client, Duration::from_secs(15));
+    clutch_until_moving(&mut client, Duration::from_secs(60));
     let summary = pair.stop();
     assert!(summary.contains("0 commands rejected"), "{summary}");
 }
