@@ -253,10 +253,15 @@ def test_vr_haptic_pulse_at_the_limit(tmp_path: Path, browser: Browser) -> None:
         button(page, "right", "trigger", 1.0)
         wait_for(lambda: client.state().mode == "end_effector")
         # The robot's −y is the XR frame's −x after the default mapping (operator facing the arm).
-        for k in range(1, 41):
-            set_controller(page, "right", [0.2 - 0.005 * k, 1.2, -0.3])
+        # The hand moves on until A1 is at its limit: a loaded machine renders the emulated frames
+        # slowly, and a pause long enough for the input timeout re-anchors the clutch.
+        k = 0
+        deadline = time.monotonic() + 60
+        while client.state().joint_status[0] != "upper_limit":
+            assert time.monotonic() < deadline, "A1 never reached its limit"
+            k += 1
+            set_controller(page, "right", [0.2 - 0.005 * min(k, 80), 1.2, -0.3])
             time.sleep(0.03)
-        wait_for(lambda: client.state().joint_status[0] == "upper_limit")
         pulse = wait_for(
             lambda: page.evaluate(
                 "() => { const a = window.xrDevice.controllers.right.inputSource.gamepad.hapticActuators[0];"

@@ -193,8 +193,28 @@ fn assert_inside_limits(states: &[RobotStateMsg]) {
     }
 }
 
+/// Drains `client` into `states` until `done` holds for what was seen (at most 30 s: the deadline
+/// only turns a stuck server into a failure, it is no verdict on speed).
+fn drain_until(
+    client: &Client,
+    states: &mut Vec<RobotStateMsg>,
+    done: impl Fn(&[RobotStateMsg]) -> bool,
+) -> bool {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        states.extend(client.drain());
+        if done(states) {
+            return true;
+        }
+        if Instant::now() > deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 #[test]
-fn client_at_1khz_sees_a_state_for_every_input_without_overruns() {
+fn client_at_1khz_sees_a_state_for_every_input() {
     let server = Server::start("rate", &[]);
     let client = Client::connect(&server);
     let mut states = Vec::new();
@@ -206,22 +226,21 @@ fn client_at_1khz_sees_a_state_for_every_input_without_overruns() {
         std::thread::sleep(Duration::from_micros(1000));
         states.extend(client.drain());
     }
-    std::thread::sleep(Duration::from_millis(20));
-    states.extend(client.drain());
+    // Every input is answered: the accepted sequence numbers in the states reach the last one
+    // sent (waited for: a loaded machine may run the server late, never wrong).
+    let answered = drain_until(&client, &mut states, |s| {
+        s.iter().any(|s| s.input_seq == seq)
+    });
     let (status, _, stderr) = server.stop();
     assert!(status.success(), "{stderr}");
-    // Every input is answered: the accepted sequence numbers in the states reach the last one sent.
     let last = states.iter().map(|s| s.input_seq).max().unwrap();
-    assert!(last + 2 >= seq, "last acknowledged {last} of {seq}");
+    assert!(answered, "last acknowledged {last} of {seq}");
     assert!(
         states.iter().any(|s| s.mode == 1),
         "end-effector mode engaged"
     );
-    assert_eq!(
-        states.last().unwrap().overruns,
-        0,
-        "cycles over the 20 ms test budget"
-    );
+    // How often a cycle overran its budget depends on the machine's load: the serve benches
+    // measure it (benches/README.md), a test does not judge it.
     assert_inside_limits(&states);
 }
 
@@ -240,11 +259,13 @@ fn bad_inputs_hold_the_arm_with_their_status_and_the_server_keeps_running() {
     for _ in 0..20 {
         send(&|s| msg(s, hand(0.3 + 0.001 * s as f64, 1.0)));
     }
-    let expect = |states: Vec<RobotStateMsg>, code: StatusCode| {
+    // The refusal shows in the state of the cycle that took the input: wait for it.
+    let expect = |mut states: Vec<RobotStateMsg>, code: StatusCode| {
+        let seen = drain_until(&client, &mut states, |s| {
+            s.iter().any(|s| s.status == code as u32 && s.mode == 0)
+        });
         assert!(
-            states
-                .iter()
-                .any(|s| s.status == code as u32 && s.mode == 0),
+            seen,
             "no {code:?} in {:?}",
             states.iter().map(|s| s.status).collect::<Vec<_>>()
         );
@@ -305,21 +326,18 @@ fn bad_inputs_hold_the_arm_with_their_status_and_the_server_keeps_running() {
     }
     std::thread::sleep(Duration::from_millis(50));
     assert_inside_limits(&client.drain());
-    // No input for 1 s: timeout and hold.
-    std::thread::sleep(Duration::from_secs(1));
-    let states = client.drain();
-    assert!(
-        states
-            .last()
+    // No input: timeout and hold.
+    let mut states = Vec::new();
+    assert!(drain_until(&client, &mut states, |s| {
+        s.last()
             .is_some_and(|s| s.status == StatusCode::InputTimeout as u32 && s.mode == 0)
-    );
+    }));
     // A client that dies mid-stream (dropped without a goodbye) does not disturb the loop.
     drop(client);
     let client = Client::connect(&server);
-    std::thread::sleep(Duration::from_millis(100));
-    let states = client.drain();
+    let mut states = Vec::new();
     assert!(
-        states.len() > 50,
+        drain_until(&client, &mut states, |s| s.len() > 50),
         "the loop kept publishing: {}",
         states.len()
     );
@@ -431,8 +449,13 @@ fn a_client_process_killed_mid_stream_does_not_disturb_the_loop() {
     }
     client.kill().unwrap(); // SIGKILL mid-stream
     client.wait().unwrap();
-    std::thread::sleep(Duration::from_millis(400));
-    let states = observer.drain();
+    // The loop keeps running, and holds once the dead client's input times out.
+    let mut states = Vec::new();
+    drain_until(&observer, &mut states, |s| {
+        s.len() > 200
+            && s.last()
+                .is_some_and(|l| l.status == StatusCode::InputTimeout as u32)
+    });
     assert!(
         states.len() > 200,
         "the loop kept running: {} states",
@@ -666,9 +689,9 @@ fn stray_signals_do_not_stop_serve_and_only_sigterm_does() {
     }
     let client = Client::connect(&server);
     client.drain();
-    std::thread::sleep(Duration::from_millis(50));
+    let mut states = Vec::new();
     assert!(
-        !client.drain().is_empty(),
+        drain_until(&client, &mut states, |s| !s.is_empty()),
         "the loop still publishes after the stray signals"
     );
     let (status, stdout, stderr) = server.stop();
@@ -752,8 +775,9 @@ fn a_full_disk_is_reported_and_the_loop_and_the_stop_summary_go_on() {
         "the state carries the recording failure"
     );
     // Control goes on: states keep coming.
-    std::thread::sleep(Duration::from_millis(100));
-    assert!(!client.drain().is_empty());
+    client.drain();
+    let mut more = Vec::new();
+    assert!(drain_until(&client, &mut more, |s| !s.is_empty()));
     let (status, stdout, stderr) = server.stop();
     let _ = Command::new("umount").arg(&disk).status();
     assert_eq!(
