@@ -127,13 +127,9 @@ mod tests {
     use super::*;
     use crate::core::MeasuredState;
     use crate::core::config::{InputConfig, TeleopConfig};
-    use selfmotion_kinematics::Chain;
 
     fn setup() -> (Setup, Commanded) {
-        let chain = Chain::iiwa7();
-        let (setup, clearance) = Setup::new(chain.clone(), TeleopConfig::default(), &[]).unwrap();
-        let command = Commanded::new(&chain, setup.groups, clearance);
-        (setup, command)
+        super::super::testing::fresh(TeleopConfig::default())
     }
 
     fn input(seq: u64, position: [f64; 3]) -> OperatorInput {

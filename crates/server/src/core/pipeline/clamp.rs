@@ -22,17 +22,12 @@ mod tests {
     use super::*;
     use crate::core::MeasuredState;
     use crate::core::config::TeleopConfig;
-    use selfmotion_kinematics::{Chain, JointVector};
+    use selfmotion_kinematics::JointVector;
 
     #[test]
     fn a_step_past_a_limit_stops_at_it_and_the_kinematics_follow() {
-        let chain = Chain::iiwa7();
-        let (setup, clearance) = Setup::new(chain.clone(), TeleopConfig::default(), &[]).unwrap();
-        let mut command = Commanded::new(&chain, setup.groups, clearance);
-        command.sync_to(
-            &chain,
-            &MeasuredState::at_rest(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]),
-        );
+        let (setup, mut command) = super::super::testing::at_pose(TeleopConfig::default());
+        let chain = setup.chain.clone();
         command.dt = 0.001;
         let measured = MeasuredState::at_rest(&[0.0; 7]);
         let mut ctx = StepContext::new(None, &measured, 0.001);

@@ -96,15 +96,9 @@ mod tests {
     use crate::core::config::TeleopConfig;
     use crate::core::input::Hand;
     use crate::core::status::StatusCode;
-    use selfmotion_kinematics::Chain;
 
     fn setup(config: TeleopConfig) -> (Setup, Commanded) {
-        let chain = Chain::iiwa7();
-        let (setup, clearance) = Setup::new(chain.clone(), config, &[]).unwrap();
-        let mut command = Commanded::new(&chain, setup.groups, clearance);
-        let measured = MeasuredState::at_rest(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]);
-        command.sync_to(&chain, &measured);
-        (setup, command)
+        super::super::testing::at_pose(config)
     }
 
     #[test]

@@ -245,6 +245,33 @@ impl Commanded {
     }
 }
 
+/// What the stages' unit tests start from.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::{Commanded, Setup};
+    use crate::core::MeasuredState;
+    use crate::core::config::TeleopConfig;
+    use selfmotion_kinematics::Chain;
+
+    /// The bench pose of the iiwa 7, rad.
+    pub const POSE: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
+
+    /// A core's setup with `config` and a command that has never been synced.
+    pub fn fresh(config: TeleopConfig) -> (Setup, Commanded) {
+        let chain = Chain::iiwa7();
+        let (setup, clearance) = Setup::new(chain.clone(), config, &[]).unwrap();
+        let command = Commanded::new(&chain, setup.groups, clearance);
+        (setup, command)
+    }
+
+    /// The same with the command synced to [`POSE`] (no period yet).
+    pub fn at_pose(config: TeleopConfig) -> (Setup, Commanded) {
+        let (setup, mut command) = fresh(config);
+        command.sync_to(&setup.chain, &MeasuredState::at_rest(&POSE));
+        (setup, command)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

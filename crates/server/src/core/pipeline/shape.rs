@@ -29,17 +29,9 @@ mod tests {
     use super::*;
     use crate::core::MeasuredState;
     use crate::core::config::TeleopConfig;
-    use selfmotion_kinematics::Chain;
 
     fn setup() -> (Setup, Commanded) {
-        let chain = Chain::iiwa7();
-        let (setup, clearance) = Setup::new(chain.clone(), TeleopConfig::default(), &[]).unwrap();
-        let mut command = Commanded::new(&chain, setup.groups, clearance);
-        command.sync_to(
-            &chain,
-            &MeasuredState::at_rest(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]),
-        );
-        (setup, command)
+        super::super::testing::at_pose(TeleopConfig::default())
     }
 
     #[test]

@@ -111,15 +111,11 @@ mod tests {
     use super::*;
     use crate::core::MeasuredState;
     use crate::core::config::TeleopConfig;
-    use selfmotion_kinematics::Chain;
 
     const Q: [f64; 7] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 
     fn setup() -> (Setup, Commanded) {
-        let chain = Chain::iiwa7();
-        let (setup, clearance) = Setup::new(chain.clone(), TeleopConfig::default(), &[]).unwrap();
-        let command = Commanded::new(&chain, setup.groups, clearance);
-        (setup, command)
+        super::super::testing::fresh(TeleopConfig::default())
     }
 
     #[test]
