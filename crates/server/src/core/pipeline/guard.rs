@@ -80,6 +80,7 @@ pub fn inside_stop_distance(report: &ClearanceReport, config: &ClearanceConfig) 
 
 #[cfg(test)]
 mod tests {
+    use super::super::testing;
     use super::*;
     use crate::core::MeasuredState;
     use crate::core::config::{ObstacleConfig, TeleopConfig};
@@ -89,14 +90,14 @@ mod tests {
     /// distance to the arm is `gap` m (placed by a few secant steps along x).
     fn near_a_box(gap: f64) -> (Setup, Commanded) {
         let chain = Chain::iiwa7();
-        let q = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
-        let flange = chain.flange_pose(&q).unwrap().translation.vector;
+        let flange = chain
+            .flange_pose(&testing::POSE)
+            .unwrap()
+            .translation
+            .vector;
         let build = |x: f64| {
             let wall = ObstacleConfig::cuboid("wall", [0.1, 1.0, 1.0], [x, flange.y, flange.z]);
-            let (setup, clearance) =
-                Setup::new(chain.clone(), TeleopConfig::default(), &[wall]).unwrap();
-            let mut command = Commanded::new(&chain, setup.groups, clearance);
-            command.sync_to(&chain, &MeasuredState::at_rest(&q));
+            let (setup, mut command) = testing::at_pose_among(TeleopConfig::default(), &[wall]);
             command.dt = 0.001;
             (setup, command)
         };

@@ -250,7 +250,7 @@ impl Commanded {
 pub(crate) mod testing {
     use super::{Commanded, Setup};
     use crate::core::MeasuredState;
-    use crate::core::config::TeleopConfig;
+    use crate::core::config::{ObstacleConfig, TeleopConfig};
     use selfmotion_kinematics::Chain;
 
     /// The bench pose of the iiwa 7, rad.
@@ -266,8 +266,15 @@ pub(crate) mod testing {
 
     /// The same with the command synced to [`POSE`] (no period yet).
     pub fn at_pose(config: TeleopConfig) -> (Setup, Commanded) {
-        let (setup, mut command) = fresh(config);
-        command.sync_to(&setup.chain, &MeasuredState::at_rest(&POSE));
+        at_pose_among(config, &[])
+    }
+
+    /// [`at_pose`] with `obstacles` in the scene.
+    pub fn at_pose_among(config: TeleopConfig, obstacles: &[ObstacleConfig]) -> (Setup, Commanded) {
+        let chain = Chain::iiwa7();
+        let (setup, clearance) = Setup::new(chain.clone(), config, obstacles).unwrap();
+        let mut command = Commanded::new(&chain, setup.groups, clearance);
+        command.sync_to(&chain, &MeasuredState::at_rest(&POSE));
         (setup, command)
     }
 }

@@ -8,12 +8,13 @@ use crate::core::switcher::Mode;
 
 /// The status of the cycle in `ctx`, before the step is taken from `command`.
 pub fn decide(ctx: &StepContext<'_>, command: &Commanded, setup: &Setup) -> Status {
-    let pair = guard::near_pair(&command.report, &setup.config.clearance);
-    by_precedence(ctx, pair)
+    by_precedence(ctx, || {
+        guard::near_pair(&command.report, &setup.config.clearance)
+    })
 }
 
-/// The precedence itself; `pair` is the pair a contact escape names.
-pub fn by_precedence(ctx: &StepContext<'_>, pair: Option<(Body, Body)>) -> Status {
+/// The precedence itself; `pair` gives the pair a contact escape names (asked only then).
+pub fn by_precedence(ctx: &StepContext<'_>, pair: impl FnOnce() -> Option<(Body, Body)>) -> Status {
     let mut status = ctx.hold.map_or(ctx.status, |h| h.status);
     if ctx.cartesian_limited && status.code == StatusCode::Ok {
         status = Status::of(StatusCode::CartesianSpeedLimited);
@@ -26,7 +27,7 @@ pub fn by_precedence(ctx: &StepContext<'_>, pair: Option<(Body, Body)>) -> Statu
         if let Some(s) = ctx.clearance {
             status = s;
         } else if ctx.contact {
-            status = Status::with_pair(StatusCode::ContactEscape, pair);
+            status = Status::with_pair(StatusCode::ContactEscape, pair());
         }
     }
     status
@@ -44,7 +45,7 @@ mod tests {
         let mut ctx = StepContext::new(None, &measured, 0.001);
         f(&mut ctx);
         ctx.contact = contact;
-        by_precedence(&ctx, PAIR).code
+        by_precedence(&ctx, || PAIR).code
     }
 
     #[test]
