@@ -56,6 +56,15 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+# The input timeout of the servers the browser tests drive (`ConsoleServer(input_timeout=…)`).
+# Headless Chromium renders in software; on a machine whose cores are busy with other work its
+# timers and frames come late, and a gap longer than the product's 0.1 s (plus the gateway's
+# 0.25 s bridge) holds the arm and re-anchors the clutch — the hand's motion in the gap is lost
+# and a test that drives the arm to a target waits for it in vain. The page's behaviour is what
+# those tests check; the timeout itself is checked by the serve and gateway tests at 0.1 s.
+BROWSER_INPUT_TIMEOUT = 1.0
+
+
 class ConsoleServer:
     """`selfmotion serve --console` on unique services and a free port (a context manager)."""
 
@@ -67,9 +76,11 @@ class ConsoleServer:
         port: int | None = None,
         tls: bool = False,
         config_home: Path | None = None,
+        input_timeout: float | None = None,
     ) -> None:
         """`tls`: `--tls`, the certificate generated in (or reused from) `config_home`
-        (default: a directory of this test) instead of the user's configuration directory."""
+        (default: a directory of this test) instead of the user's configuration directory.
+        `input_timeout`: `[teleop.input] timeout` in s (default: the product's 0.1 s)."""
         import time as _time
 
         self.tls = tls
@@ -82,6 +93,8 @@ class ConsoleServer:
         text = server_config(prefix)
         if q_start_deg is not None:
             text += "[robot]\nq_start_deg = [" + ", ".join(str(v) for v in q_start_deg) + "]\n"
+        if input_timeout is not None:
+            text += f"[teleop.input]\ntimeout = {input_timeout}\n"
         self.config = tmp / f"console-{self.port}.toml"
         self.config.write_text(text)
         env = dict(os.environ)

@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from helpers import ConsoleServer, artifacts_dir, chromium_path
+from helpers import BROWSER_INPUT_TIMEOUT, ConsoleServer, artifacts_dir, chromium_path
 from playwright.sync_api import sync_playwright
 from test_console import button, enter_vr, vr_clutch_and_move_up, wait_for
 
@@ -16,7 +16,7 @@ import selfmotion
 
 
 def test_headset_over_https_has_webxr_and_drives_the_arm_through_wss(tmp_path: Path) -> None:
-    with ConsoleServer(tmp_path, bind="0.0.0.0", tls=True) as srv:
+    with ConsoleServer(tmp_path, input_timeout=BROWSER_INPUT_TIMEOUT, bind="0.0.0.0", tls=True) as srv:
         assert srv.spki_pin
         # The URL the server prints (its network address), as the headset would open it.
         url = srv.url if "<" not in srv.url else f"{srv.http}/?token={srv.token}"

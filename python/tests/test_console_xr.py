@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from helpers import ConsoleServer, artifacts_dir
+from helpers import BROWSER_INPUT_TIMEOUT, ConsoleServer, artifacts_dir
 from playwright.sync_api import Browser, Page
 from test_console import (
     arrive,
@@ -52,7 +52,7 @@ def pinch(page: Page, side: str, value: float) -> None:
 
 
 def test_controller_and_hand_models_are_drawn_from_the_bundled_profiles(tmp_path: Path, browser: Browser) -> None:
-    with ConsoleServer(tmp_path) as srv:
+    with ConsoleServer(tmp_path, input_timeout=BROWSER_INPUT_TIMEOUT) as srv:
         page = browser.new_page(viewport={"width": 1200, "height": 760})
         requests: list[str] = []
         page.on("request", lambda r: requests.append(r.url))
@@ -79,7 +79,7 @@ def test_controller_and_hand_models_are_drawn_from_the_bundled_profiles(tmp_path
 
 
 def test_a_hand_pinch_clutches_and_moves_the_arm_and_losing_tracking_holds_it(tmp_path: Path, browser: Browser) -> None:
-    with ConsoleServer(tmp_path) as srv:
+    with ConsoleServer(tmp_path, input_timeout=BROWSER_INPUT_TIMEOUT) as srv:
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         page = open_console(browser, srv.http + "/?emulate=1")
         enter_vr(page)
@@ -132,7 +132,7 @@ def test_a_hand_pinch_clutches_and_moves_the_arm_and_losing_tracking_holds_it(tm
 def test_passthrough_starts_with_a_ghost_arm_and_the_registration_places_the_base_and_is_kept(
     tmp_path: Path, browser: Browser
 ) -> None:
-    with ConsoleServer(tmp_path) as srv:
+    with ConsoleServer(tmp_path, input_timeout=BROWSER_INPUT_TIMEOUT) as srv:
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         context = browser.new_context(viewport={"width": 1200, "height": 760})
         page = context.new_page()
@@ -187,7 +187,7 @@ def test_passthrough_starts_with_a_ghost_arm_and_the_registration_places_the_bas
 def test_hands_select_a_group_by_pinching_on_it_and_the_left_hand_turns_it_with_the_flange_held(
     tmp_path: Path, browser: Browser
 ) -> None:
-    with ConsoleServer(tmp_path) as srv:
+    with ConsoleServer(tmp_path, input_timeout=BROWSER_INPUT_TIMEOUT) as srv:
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         page = open_console(browser, srv.http + "/?emulate=1")
         enter_vr(page)

@@ -33,6 +33,8 @@ export class Connection extends EventTarget {
     this.open = false;
     this.status = 'connecting';
     this.reconnects = 0;
+    this.closing = false; // inside the socket's close handler
+    this.lostBy = null; // 'close' | 'watchdog': what last declared the link lost
     this.retryIn = null; // ms until the next attempt, while lost
     this.delay = BACKOFF_MS[0];
     // Per hand: whether its trigger was seen released since the link was last not live.
@@ -54,7 +56,9 @@ export class Connection extends EventTarget {
       const wasOpen = this.open;
       this.open = false;
       this.role = 'none';
+      this.closing = true;
       this.updateStatus();
+      this.closing = false;
       this.retryIn = this.delay;
       setTimeout(() => {
         this.retryIn = null;
@@ -87,6 +91,9 @@ export class Connection extends EventTarget {
       if (previous === 'connected' && (status === 'lost' || status === 'stale')) {
         this.lostAfterMs = performance.now() - this.stateAt;
       }
+      // What declared the link lost: the socket's close event itself ('close'), or the 50 ms
+      // watchdog noticing later ('watchdog').
+      if (status === 'lost') this.lostBy = this.closing ? 'close' : 'watchdog';
       this.dispatchEvent(new CustomEvent('status', { detail: { status, previous } }));
     }
   }
