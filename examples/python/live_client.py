@@ -19,6 +19,9 @@ except TimeoutError as e:
 with client:
     start = client.state()
     print(f"connected: mode {start.mode}, flange at {start.flange[:3, 3].round(4)} m")
+    # The clutch engages on a press edge: the hand comes in released, then presses.
+    client.send(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=0.0))
+    time.sleep(0.05)
     for k in range(131):  # 100 Hz: 0.8 s moving, then hold the pose for 0.5 s
         z = 1.0 + 0.05 * min(1.0, k / 80)
         client.send(right=selfmotion.Hand(position=(0.3, -0.2, z), trigger=1.0))

@@ -175,6 +175,9 @@ class MeasuredStateMsg(ctypes.Structure):
         ("collision", ctypes.c_uint32),
         ("q", _JOINTS),
         ("qd", _JOINTS),
+        ("setpoint", _JOINTS),
+        ("has_setpoint", ctypes.c_uint32),
+        ("compliant", ctypes.c_uint32),
     ]
 
     @staticmethod

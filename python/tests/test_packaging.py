@@ -35,6 +35,9 @@ with selfmotion.Session() as s:
     assert st.q.shape == (7,), st
 # Live: clutch and move 5 cm up against the installed `selfmotion serve`.
 client = selfmotion.Client(timeout=20.0, config=config)
+# The clutch engages on a press edge: the hand comes in released, then presses.
+client.send(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=0.0))
+time.sleep(0.05)
 p0 = None
 for k in range(600):
     z = 1.0 + 0.05 * min(1.0, k / 300)

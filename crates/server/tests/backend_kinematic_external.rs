@@ -86,6 +86,9 @@ fn message(s: &MeasuredState, dof: u32) -> MeasuredStateMsg {
         collision: 0,
         q,
         qd,
+        setpoint: [0.0; 8],
+        has_setpoint: 0,
+        compliant: 0,
     }
 }
 

@@ -334,7 +334,10 @@ struct Run {
 impl Run {
     fn new(obstacles: &[ObstacleConfig], config: TeleopConfig, q0: &[f64]) -> Self {
         Run {
-            teleop: Teleop::with_obstacles(Chain::iiwa7(), config, obstacles).unwrap(),
+            teleop: common::ready(
+                Teleop::with_obstacles(Chain::iiwa7(), config, obstacles).unwrap(),
+                q0,
+            ),
             measured: MeasuredState::at_rest(q0),
             seq: 0,
         }
@@ -438,6 +441,7 @@ fn push_ahead(cycle: &mut Cycle, obstacles: &[ObstacleConfig], seconds: f64) -> 
     let mut min = f64::INFINITY;
     let mut contact = false;
     let steps = (seconds / DT) as u64;
+    common::release_first(cycle);
     for seq in 1..=steps {
         hand.x += 0.1 * DT;
         let inp = input(seq, right_hand(hand.into(), 1.0), Hand::ABSENT, None);
@@ -608,6 +612,7 @@ fn a_contact_the_simulator_reports_holds_then_the_arm_backs_out() {
         Teleop::new(chain.clone(), TeleopConfig::default()).unwrap(),
         Box::new(sim),
     );
+    common::release_first(&mut cycle);
     let mut hand = Vector3::new(0.3, -0.2, 1.0);
     let mut seq = 0;
     let mut go = |cycle: &mut Cycle, hand: &Vector3<f64>, trigger: f64| {

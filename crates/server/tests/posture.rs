@@ -38,7 +38,8 @@ struct Circle {
 }
 
 /// The right hand on a 5 cm circle at 0.5 Hz, orientation fixed, clutched, for `seconds`.
-fn circle(mut teleop: Teleop, q0: &[f64], seconds: f64) -> Circle {
+fn circle(teleop: Teleop, q0: &[f64], seconds: f64) -> Circle {
+    let mut teleop = common::ready(teleop, q0);
     let mut measured = MeasuredState::at_rest(q0);
     let centre = Vector3::new(0.3, -0.2, 1.0);
     let w = std::f64::consts::PI; // 0.5 Hz
@@ -117,7 +118,7 @@ fn a_still_hand_keeps_the_flange_still_while_the_task_moves_the_joints() {
     // A3 close to its upper limit: the task swings the elbow (the one self-motion that keeps
     // the whole flange pose) to pull it away; the flange stays where it is.
     let q0 = [0.3, 0.5, 2.7, -1.2, 0.4, 1.0, 0.2];
-    let mut teleop = core(true);
+    let mut teleop = common::ready(core(true), &q0);
     let mut measured = MeasuredState::at_rest(&q0);
     let start = Chain::iiwa7().flange_pose(&q0).unwrap().translation.vector;
     let hand = Hand::at([0.3, -0.2, 1.0], LEVEL, 1.0);

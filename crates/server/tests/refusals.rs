@@ -4,7 +4,10 @@
 mod common;
 
 use common::*;
-use selfmotion_server::{Hand, MeasuredState, Mode, OperatorInput, StatusCode};
+use selfmotion_kinematics::Chain;
+use selfmotion_server::{
+    Hand, MeasuredState, Mode, OperatorInput, StatusCode, Teleop, TeleopConfig,
+};
 
 /// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`: it
 /// decelerates within the acceleration limit (never faster than it moved) and comes to rest.
@@ -110,16 +113,25 @@ fn silence_longer_than_timeout_holds() {
     }
     assert_eq!(out.status.code, StatusCode::InputTimeout);
     assert_eq!(out.mode, Mode::Hold);
-    // A fresh input re-engages (re-anchored: no jump).
+    // The trigger held through the silence does not engage again: a press edge does
+    // (re-anchored: no jump).
     let q = out.q_cmd;
     let out = teleop.step(Some(&good(2)), &m, DT);
+    assert_eq!(out.mode, Mode::Hold);
+    assert_eq!(out.status.code, StatusCode::ReclutchRequired);
+    let released = Hand {
+        trigger: 0.0,
+        ..good(3).right
+    };
+    teleop.step(Some(&input(3, released, Hand::ABSENT, None)), &m, DT);
+    let out = teleop.step(Some(&good(4)), &m, DT);
     assert_eq!(out.mode, Mode::EndEffector);
     assert!((out.q_cmd - q).norm() < 1e-9);
 }
 
 #[test]
 fn no_input_yet_holds() {
-    let mut teleop = teleop();
+    let mut teleop = Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap();
     let out = teleop.step(None, &MeasuredState::at_rest(&Q0), DT);
     assert_eq!(out.status.code, StatusCode::NoInput);
     assert_eq!(&out.q_cmd.as_slice()[..7], &Q0);

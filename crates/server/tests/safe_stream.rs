@@ -207,8 +207,15 @@ fn rest_to_full_speed_takes_the_acceleration_limit_not_one_cycle() {
     let mut c = cycle();
     let mut pacer = Pacer::new(DT, 5);
     let mut now = 0.0;
-    // Engage, then ask for a fast motion (a hand 9 cm away in 1 cm steps).
-    run(&mut c, &mut pacer, DT, &[msg(1, 1, [0.3, 0.0, 1.0], 1.0)]);
+    // Released, engage, then ask for a fast motion (a hand 9 cm away in 1 cm steps).
+    run(&mut c, &mut pacer, DT, &[msg(1, 0, [0.3, 0.0, 1.0], 0.0)]);
+    now += DT;
+    run(
+        &mut c,
+        &mut pacer,
+        now + DT,
+        &[msg(1, 1, [0.3, 0.0, 1.0], 1.0)],
+    );
     let mut previous = c.last().output.q_cmd;
     let mut speeds = Vec::new();
     for k in 1..=200u64 {
@@ -253,7 +260,14 @@ fn a_10_cm_tracking_glitch_within_50_ms_moves_the_flange_no_faster_than_0_25_m_s
     let mut pacer = Pacer::new(DT, 5);
     let chain = Chain::iiwa7();
     let mut seq = 1;
-    run(&mut c, &mut pacer, DT, &[msg(1, seq, [0.3, 0.0, 1.0], 1.0)]);
+    // Released, then engaged at the start.
+    run(&mut c, &mut pacer, DT, &[msg(1, 0, [0.3, 0.0, 1.0], 0.0)]);
+    run(
+        &mut c,
+        &mut pacer,
+        2.0 * DT,
+        &[msg(1, seq, [0.3, 0.0, 1.0], 1.0)],
+    );
     let mut flange = c.last().output.flange.translation.vector;
     let mut worst: f64 = 0.0;
     let mut limited = false;
@@ -265,7 +279,7 @@ fn a_10_cm_tracking_glitch_within_50_ms_moves_the_flange_no_faster_than_0_25_m_s
         let r = run(
             &mut c,
             &mut pacer,
-            (k + 1) as f64 * DT,
+            (k + 2) as f64 * DT,
             &[msg(1, seq, [x, 0.0, 1.0], 1.0)],
         );
         limited |= r.output.status.code == StatusCode::CartesianSpeedLimited;
@@ -301,9 +315,13 @@ fn a_second_client_can_neither_move_nor_freeze_the_arm_and_a_change_of_owner_dro
         now += DT;
         run(c, &mut pacer, now, inputs)
     };
-    // A owns control and moves.
+    // A owns control and moves (released first: the clutch engages on a press edge).
     for k in 1..=100u64 {
-        let r = step(&mut c, &[msg(1, k, [0.3 + k as f64 * 1e-4, 0.0, 1.0], 1.0)]);
+        let trigger = if k == 1 { 0.0 } else { 1.0 };
+        let r = step(
+            &mut c,
+            &[msg(1, k, [0.3 + k as f64 * 1e-4, 0.0, 1.0], trigger)],
+        );
         assert_eq!(r.state.owner, 1);
     }
     let before = c.last().output.flange.translation.vector;
@@ -484,11 +502,12 @@ fn a_robot_pushed_away_from_its_command_is_resynced() {
     let mut seen = false;
     for k in 1..=2000u64 {
         let x = 0.3 + (k as f64 * 1e-4).min(0.1);
+        let trigger = if k == 1 { 0.0 } else { 1.0 };
         let r = run(
             &mut c,
             &mut pacer,
             k as f64 * DT,
-            &[msg(1, k, [x, 0.0, 1.0], 1.0)],
+            &[msg(1, k, [x, 0.0, 1.0], trigger)],
         );
         seen |= r.output.status.code == StatusCode::TrackingDeviation;
         let gap = (r.measured.q - r.output.q_cmd).amax();

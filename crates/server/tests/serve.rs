@@ -222,7 +222,9 @@ fn client_at_1khz_sees_a_state_for_every_input() {
     let mut seq = 0;
     while start.elapsed() < Duration::from_secs(4) {
         seq += 1;
-        client.send(msg(seq, hand(0.3 + 1e-5 * seq as f64, 1.0)));
+        // Released for the first 50 inputs, then pressed (the clutch engages on a press edge).
+        let trigger = if seq <= 50 { 0.0 } else { 1.0 };
+        client.send(msg(seq, hand(0.3 + 1e-5 * seq as f64, trigger)));
         std::thread::sleep(Duration::from_micros(1000));
         states.extend(client.drain());
     }
@@ -896,6 +898,9 @@ impl RobotPeer {
                         collision: 0,
                         q,
                         qd: [0.0; 8],
+                        setpoint: [0.0; 8],
+                        has_setpoint: 0,
+                        compliant: 0,
                     };
                     let _ = ports
                         .state

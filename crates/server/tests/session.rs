@@ -28,6 +28,15 @@ fn end_effector_motion_moves_the_measured_flange() {
             .q0(Q0.to_vec())
             .build()
             .unwrap();
+        // The hand comes in released: the clutch engages on a press edge.
+        let released = Hand {
+            trigger: 0.0,
+            ..hand(1.0)
+        };
+        assert_eq!(
+            s.step(Some(released), None, None, 1).unwrap().mode,
+            Mode::Hold
+        );
         let first = s.step(Some(hand(1.0)), None, None, 1).unwrap();
         assert_eq!(first.mode, Mode::EndEffector);
         for k in 1..=500 {
@@ -38,7 +47,7 @@ fn end_effector_motion_moves_the_measured_flange() {
         let dz = last.flange.translation.z - first.flange.translation.z;
         assert!((dz - 0.05).abs() < 2e-3, "{backend:?}: moved {dz}");
         assert_eq!(last.q.len(), 7);
-        assert!((s.time() - 0.801).abs() < 1e-9);
+        assert!((s.time() - 0.802).abs() < 1e-9);
     }
 }
 
@@ -56,6 +65,11 @@ fn disabled_null_space_keeps_the_left_hand_from_moving_the_arm() {
     };
     // A hand turns over a few inputs (a jump of more than 30° in one input is refused).
     let turn = |s: &mut selfmotion_server::apps::session::Session| {
+        let released = Hand {
+            trigger: 0.0,
+            ..left(0.0)
+        };
+        s.step(None, Some(released), Some(0), 1).unwrap();
         s.step(None, Some(left(0.0)), Some(0), 10).unwrap();
         for k in 1..8 {
             s.step(None, Some(left(0.1 * k as f64)), Some(0), 10)

@@ -340,9 +340,9 @@ fn same_inputs_give_bit_identical_outputs() {
 
 #[test]
 fn halt_stops_exactly_at_the_limit_and_reports_it_red_with_one_pulse() {
-    let mut teleop = teleop();
     // Start near A4's lower limit and push the flange so that A4 must bend further.
     let q0 = [0.0, 0.9, 0.0, -2.05, 0.0, 0.6, 0.0];
+    let mut teleop = common::teleop_at(&q0);
     let mut m = MeasuredState::at_rest(&q0);
     let mut pulses = 0;
     let mut halted = None;
@@ -378,14 +378,17 @@ fn halt_stops_exactly_at_the_limit_and_reports_it_red_with_one_pulse() {
 fn damped_policy_keeps_moving_where_halt_stops() {
     let q0 = [0.0, 0.9, 0.0, -2.05, 0.0, 0.6, 0.0];
     let run = |policy| {
-        let mut teleop = Teleop::new(
-            Chain::iiwa7(),
-            TeleopConfig {
-                limit_policy: policy,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let mut teleop = common::ready(
+            Teleop::new(
+                Chain::iiwa7(),
+                TeleopConfig {
+                    limit_policy: policy,
+                    ..Default::default()
+                },
+            )
+            .unwrap(),
+            &q0,
+        );
         let mut m = MeasuredState::at_rest(&q0);
         let mut out = None;
         for seq in 1..3000u64 {

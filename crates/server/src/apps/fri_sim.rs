@@ -190,6 +190,11 @@ pub fn fri_sim(
     let mut arm = simulated_backend(&sim_config, &chain, &q0)?.ok_or_else(|| {
         FriSimError::Invalid("fri-sim simulates the arm: rapier or kinematic".into())
     })?;
+    // A biased reading: what the controller reports is off the arm's true joints.
+    let offset = config
+        .simulation
+        .reading_offset(7)
+        .map_err(|e| FriSimError::Invalid(e.to_string()))?;
     let socket = UdpSocket::bind(options.bind)?;
     // Non-blocking, waited on with ppoll: socket timeouts tick in jiffies (4 ms on many
     // kernels), far coarser than a period.
@@ -297,9 +302,12 @@ pub fn fri_sim(
                 }
             }
             since_applied = since_applied.saturating_add(1);
-        } else if state != FriSessionState::CommandingWait {
+        } else if estop {
+            // Stopped by the safety controller: the setpoint is wherever the arm came to rest.
             ipo = arm.state().q;
         }
+        // Otherwise, outside commanding, the controller holds its setpoint (a compliant arm
+        // yields around it; the setpoint does not follow the sag).
         if !estop {
             arm.command(&ipo)?;
         }
@@ -329,11 +337,15 @@ pub fn fri_sim(
                 }),
                 drive_state: vec![DriveState::Active as i32; 7],
                 operation_mode: Some(OperationMode::AutomaticMode as i32),
-                control_mode: Some(ControlMode::PositionControlmode as i32),
+                control_mode: Some(if config.simulation.compliant {
+                    ControlMode::JointImpedanceControlmode as i32
+                } else {
+                    ControlMode::PositionControlmode as i32
+                }),
             }),
             monitor_data: Some(MessageMonitorData {
                 measured_joint_position: Some(JointValues {
-                    value: measured.q.as_slice()[..7].to_vec(),
+                    value: (measured.q + offset).as_slice()[..7].to_vec(),
                 }),
                 measured_torque: Some(JointValues {
                     value: vec![0.0; 7],

@@ -9,6 +9,9 @@
 //! let mut config = ServerConfig::default();
 //! config.backend = BackendKind::Kinematic;
 //! let mut session = SessionBuilder::new(config).build().unwrap();
+//! // The clutch engages on a press edge: the hand comes in released, then presses.
+//! let released = Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 0.0);
+//! session.step(Some(released), None, None, 1).unwrap();
 //! let hand = Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 1.0);
 //! let first = session.step(Some(hand), None, None, 1).unwrap();
 //! let moved = Hand::at([0.3, -0.2, 1.05], [0.0, 0.0, 0.0, 1.0], 1.0);

@@ -26,8 +26,11 @@ pub fn run(args: Args) -> Result<(), String> {
     let mut c = load_config(args.config.as_ref())?;
     c.backend = args.backend.unwrap_or(BackendKind::Rapier);
     let max = duration(args.duration)?;
-    let periods = crate::apps::robot_sim::robot_sim(&c, max, |line| println!("{line}"))
+    let summary = crate::apps::robot_sim::robot_sim(&c, max, |line| println!("{line}"))
         .map_err(|e| e.to_string())?;
-    println!("robot-sim stopped after {periods} periods");
+    println!(
+        "robot-sim stopped after {} periods, {} commands rejected",
+        summary.periods, summary.rejected
+    );
     Ok(())
 }

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 use serde::Deserialize;
 
-use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP};
+use selfmotion_kinematics::{Chain, DEFAULT_BASE, DEFAULT_TIP, JointVector};
 
 use crate::study::scenario::Scenario;
 use teleop::{ConfigError, ObstacleConfig, TeleopConfig, validate_obstacles};
@@ -126,6 +126,14 @@ pub struct SimulationConfig {
     /// Whether links get colliders from the URDF `<collision>` elements (default true; without
     /// them no contact is detected).
     pub colliders: bool,
+    /// What the simulated robot reports is off its true joints by this much, rad per joint
+    /// (default none): a biased encoder or a wrong calibration, to test the tracking fault
+    /// (`robot-sim`, `fri-sim`).
+    pub reading_offset: Vec<f64>,
+    /// The simulated robot reports a compliant (joint impedance) control mode (`robot-sim`'s
+    /// `compliant` flag, `fri-sim`'s `JOINT_IMPEDANCE_CONTROLMODE`; default false): pair it with a
+    /// low `stiffness` for a robot that yields.
+    pub compliant: bool,
     /// Deceleration the motor-target generator plans with when it approaches the command,
     /// rad/s² (default 100): the target brakes so the arm arrives without overshoot.
     pub braking: f64,
@@ -141,8 +149,30 @@ impl Default for SimulationConfig {
             gravity: 9.81,
             ground: true,
             colliders: true,
+            reading_offset: Vec::new(),
+            compliant: false,
             braking: 100.0,
         }
+    }
+}
+
+impl SimulationConfig {
+    /// `reading_offset` for a `dof`-joint arm (zeros past its entries); refused when it names
+    /// more joints than the arm has or is not finite.
+    pub fn reading_offset(&self, dof: usize) -> Result<JointVector, ConfigError> {
+        if self.reading_offset.len() > dof {
+            return Err(ConfigError::InvalidValue {
+                field: "simulation.reading_offset",
+                reason: format!("{} values for {dof} joints", self.reading_offset.len()),
+            });
+        }
+        if self.reading_offset.iter().any(|v| !v.is_finite()) {
+            return Err(ConfigError::InvalidValue {
+                field: "simulation.reading_offset",
+                reason: "must be finite".into(),
+            });
+        }
+        Ok(selfmotion_kinematics::joint_vector(&self.reading_offset))
     }
 }
 

@@ -515,13 +515,25 @@ pub fn validate_obstacles(obstacles: &[ObstacleConfig]) -> Result<(), ConfigErro
 #[serde(deny_unknown_fields, default)]
 pub struct ResyncConfig {
     /// A measured joint farther than this from the command, rad (default 0.05), re-syncs the
-    /// core to the measured state and requires a fresh clutch.
+    /// command once (a shaped transition to the robot) and requires a fresh clutch; still that
+    /// far after the re-sync, it is a `tracking_deviation` fault.
     pub tolerance: f64,
+    /// The same band while the robot reports a compliant (impedance) control mode, rad
+    /// (default 0.2): such a robot is off its setpoint by design, by τ_ext / k — 0.2 rad is
+    /// 100 N·m on a 500 N·m/rad joint.
+    pub impedance_tolerance: f64,
+    /// The fastest a re-sync's transition moves a joint, rad/s (default 0.25; never above the
+    /// joint's own velocity limit).
+    pub speed: f64,
 }
 
 impl Default for ResyncConfig {
     fn default() -> Self {
-        ResyncConfig { tolerance: 0.05 }
+        ResyncConfig {
+            tolerance: 0.05,
+            impedance_tolerance: 0.2,
+            speed: 0.25,
+        }
     }
 }
 
@@ -725,6 +737,11 @@ impl TeleopConfig {
             }
         }
         positive("resync.tolerance", self.resync.tolerance)?;
+        positive(
+            "resync.impedance_tolerance",
+            self.resync.impedance_tolerance,
+        )?;
+        positive("resync.speed", self.resync.speed)?;
         let p = &self.posture;
         non_negative("posture.limit_gain", p.limit_gain)?;
         non_negative("posture.preferred_gain", p.preferred_gain)?;

@@ -21,6 +21,16 @@ pub struct MeasuredState {
     pub external_torque: JointVector,
     /// The robot's own report of its session and safety, when it gives one (KUKA FRI).
     pub report: Option<RobotReport>,
+    /// The joint positions the robot's own controller holds right now, rad — the last command
+    /// it accepted (KUKA FRI: the interpolator's setpoint before commanding, the last command
+    /// sent while commanding; libfranka calls it `q_d`), when it reports them. A compliant or
+    /// sagging arm is measured off this; the core re-starts its command here, so the first
+    /// command after a fault is no step for the robot.
+    pub setpoint: Option<JointVector>,
+    /// The robot runs a compliant (impedance) control mode (KUKA FRI's joint or Cartesian
+    /// impedance, an external robot's `compliant` flag): the measured joints lie off the
+    /// setpoint by design, and the core's tracking band is `resync.impedance_tolerance`.
+    pub compliant: bool,
 }
 
 /// What a real robot's interface reports about itself each cycle (KUKA FRI's codes).
@@ -53,6 +63,8 @@ impl MeasuredState {
             torque: JointVector::zeros(),
             external_torque: JointVector::zeros(),
             report: None,
+            setpoint: None,
+            compliant: false,
         }
     }
 }

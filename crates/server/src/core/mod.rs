@@ -50,10 +50,14 @@ pub const MAX_PERIOD: f64 = 1.0;
 /// let mut teleop = Teleop::new(Chain::iiwa7(), TeleopConfig::default()).unwrap();
 /// let q0 = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
 /// let measured = MeasuredState::at_rest(&q0);
+/// // A trigger held from the start does not engage: the clutch needs a press edge.
 /// let hand = Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 1.0);
 /// let input = OperatorInput { seq: 1, timestamp: 0.0, right: hand, left: Hand::ABSENT, group: None };
-/// let out = teleop.step(Some(&input), &measured, 0.001);
-/// assert_eq!(out.mode, Mode::EndEffector);
+/// assert_eq!(teleop.step(Some(&input), &measured, 0.001).mode, Mode::Hold);
+/// let released = OperatorInput { seq: 2, right: Hand { trigger: 0.0, ..hand }, ..input };
+/// teleop.step(Some(&released), &measured, 0.001);
+/// let pressed = OperatorInput { seq: 3, ..input };
+/// assert_eq!(teleop.step(Some(&pressed), &measured, 0.001).mode, Mode::EndEffector);
 /// ```
 #[derive(Debug, Clone)]
 pub struct Teleop {
@@ -111,7 +115,7 @@ impl Teleop {
         let (setup, command) = (&self.setup, &mut self.command);
         let mut ctx = StepContext::new(input, measured, dt);
         admit::run(&mut ctx, &mut self.admission, command, setup);
-        sync::run(&mut ctx, &mut self.sync, command, setup);
+        sync::run(&mut ctx, &mut self.sync, &self.admission, command, setup);
         let accepted = select::run(
             &mut ctx,
             &mut self.selection,
@@ -119,6 +123,7 @@ impl Teleop {
             command,
             setup,
         );
+        sync::clutched(&mut self.sync, accepted.is_some());
         control::run(&mut ctx, accepted, &self.selection, command, setup);
         guard::approach(&mut ctx, command, setup);
         shape::run(&mut ctx, command, setup);

@@ -34,4 +34,7 @@ pub struct TeleopOutput {
     /// Whether the automatic null-space task (posture) moved the arm this cycle: the motion
     /// that is not the operator's own.
     pub posture_active: bool,
+    /// While the status is `tracking_deviation`: how far the joint it names is off its
+    /// command, rad.
+    pub deviation: Option<f64>,
 }

@@ -83,8 +83,10 @@ pub enum StatusCode {
     /// The robot came back after a fault (or connected): the core re-started from the measured
     /// state; clutch again.
     Resynced = 34,
-    /// The measured joints are farther than `resync.tolerance` from the command (the arm was
-    /// pushed, blocked or moved by someone else): re-synced to the measured state; clutch again.
+    /// A measured joint is farther than `resync.tolerance` from the command (the arm was pushed,
+    /// blocked, sags or is read wrongly): the first time the command re-syncs to the robot by a
+    /// shaped transition; still off after that, a fault — the command holds, naming the joint,
+    /// until a clutch is pressed again.
     TrackingDeviation = 35,
     /// The loop missed more than `loop.max_missed_periods` periods (the process was stopped or
     /// starved): holding, re-synced to the measured state; clutch again.
@@ -195,7 +197,9 @@ impl StatusCode {
             StatusCode::Collision => "contact — release, clutch again and move away",
             StatusCode::BackendFault => "robot not ready or not answering — holding",
             StatusCode::Resynced => "robot back — re-synced; clutch again",
-            StatusCode::TrackingDeviation => "arm off its command — re-synced; clutch again",
+            StatusCode::TrackingDeviation => {
+                "arm off its command — holding; press a clutch again to re-sync once"
+            }
             StatusCode::LoopStalled => "server stalled — re-synced; clutch again",
         }
     }

@@ -117,6 +117,8 @@ pub fn run_trial(
         t += dt;
         seq += 1;
         let (right_trigger, left_trigger, group, left_rotation) = match phase {
+            // The hands come in released (the core engages on a press edge), then press.
+            Phase::Follow if seq == 1 => (0.0, 0.0, None, identity),
             Phase::Follow => (1.0, 0.0, None, identity),
             Phase::Adjust { since, direction } => {
                 // Engage first with the hand level, then turn it (the twist counts from engaging).

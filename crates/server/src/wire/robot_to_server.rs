@@ -24,6 +24,15 @@ pub struct MeasuredStateMsg {
     pub q: [f64; MAX_JOINTS],
     /// Joint velocities, rad/s.
     pub qd: [f64; MAX_JOINTS],
+    /// The joint positions the robot's controller holds now (the last command it accepted),
+    /// rad; valid when `has_setpoint` is 1. The server re-starts its command here after a
+    /// fault, so the first command to a robot that came back is no step for it.
+    pub setpoint: [f64; MAX_JOINTS],
+    /// 1 when `setpoint` is valid, 0 when the robot does not report one.
+    pub has_setpoint: u32,
+    /// 1 when the robot runs a compliant (impedance) control mode: its joints lie off the
+    /// setpoint by design, and the server's tracking band is `resync.impedance_tolerance`.
+    pub compliant: u32,
 }
 
 impl MeasuredStateMsg {
@@ -35,6 +44,13 @@ impl MeasuredStateMsg {
         s.qd.as_mut_slice()[..n].copy_from_slice(&self.qd[..n]);
         s.t = self.t;
         s.collision = self.collision != 0;
+        s.compliant = self.compliant != 0;
+        // A non-finite setpoint makes the state invalid (the core holds), as a non-finite q does.
+        if self.has_setpoint == 1 {
+            let mut sp = selfmotion_kinematics::JointVector::zeros();
+            sp.as_mut_slice()[..n].copy_from_slice(&self.setpoint[..n]);
+            s.setpoint = Some(sp);
+        }
         s
     }
 }

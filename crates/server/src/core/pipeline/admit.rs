@@ -55,7 +55,11 @@ fn checks(
     command.time += dt;
     command.dt = dt;
     let n = setup.chain.dof();
-    if ctx.measured.q.iter().take(n).any(|v| !v.is_finite()) {
+    let setpoint_bad = ctx
+        .measured
+        .setpoint
+        .is_some_and(|sp| sp.iter().take(n).any(|v| !v.is_finite()));
+    if setpoint_bad || ctx.measured.q.iter().take(n).any(|v| !v.is_finite()) {
         ctx.hold(Status::of(StatusCode::MeasuredStateInvalid), false);
         return;
     }

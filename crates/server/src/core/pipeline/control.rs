@@ -133,6 +133,12 @@ mod tests {
             group: None,
         };
         let mut selection = Selection::default();
+        // A press edge engages: released first, then pressed.
+        let released = OperatorInput {
+            right: Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 0.0),
+            ..inp
+        };
+        super::super::select::select_mode(&mut selection, &released, &command, &setup);
         super::super::select::select_mode(&mut selection, &inp, &command, &setup);
         let moved = OperatorInput {
             right: Hand::at([0.3, -0.2, 1.01], [0.0, 0.0, 0.0, 1.0], 1.0),

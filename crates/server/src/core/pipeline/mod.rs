@@ -92,6 +92,8 @@ pub struct StepContext<'a> {
     pub contact: bool,
     /// Sequence number of the last accepted input (admit).
     pub input_seq: Option<u64>,
+    /// The latched tracking fault: the joint and how far it is off its command, rad (sync).
+    pub deviation: Option<(u8, f64)>,
 }
 
 impl<'a> StepContext<'a> {
@@ -114,6 +116,7 @@ impl<'a> StepContext<'a> {
             cartesian_limited: false,
             contact: false,
             input_seq: None,
+            deviation: None,
         }
     }
 
@@ -226,11 +229,11 @@ impl Commanded {
         }
     }
 
-    /// Re-starts the command from the measured joints (clamped into the limits), at rest.
-    pub fn sync_to(&mut self, chain: &Chain, measured: &MeasuredState) {
-        for i in 0..chain.dof() {
-            self.q[i] = chain.joints()[i].limits.clamp(measured.q[i]);
-        }
+    /// Re-starts the command where the robot is — its own setpoint when it reports one, else its
+    /// measured joints (clamped into the limits) — at rest: for the first command to a robot
+    /// that was sent none (a fresh start, a robot that came back), which then is no step for it.
+    pub fn sync_to_robot(&mut self, chain: &Chain, measured: &MeasuredState) {
+        self.q = sync::robot_target(measured, chain);
         self.refresh(chain);
         self.shaper.reset();
     }
@@ -274,7 +277,7 @@ pub(crate) mod testing {
         let chain = Chain::iiwa7();
         let (setup, clearance) = Setup::new(chain.clone(), config, obstacles).unwrap();
         let mut command = Commanded::new(&chain, setup.groups, clearance);
-        command.sync_to(&chain, &MeasuredState::at_rest(&POSE));
+        command.sync_to_robot(&chain, &MeasuredState::at_rest(&POSE));
         (setup, command)
     }
 }
@@ -303,7 +306,7 @@ mod tests {
         let mut command = Commanded::new(&chain, setup.groups, clearance);
         let mut measured = MeasuredState::at_rest(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]);
         measured.q[0] = 10.0;
-        command.sync_to(&chain, &measured);
+        command.sync_to_robot(&chain, &measured);
         assert_eq!(command.q[0], chain.joints()[0].limits.upper);
         assert_eq!(command.q[1], 0.6);
         assert_eq!(*command.shaper.velocity(), JointVector::zeros());

@@ -49,6 +49,7 @@ pub fn run(
         time: command.time,
         input_seq: ctx.input_seq,
         posture_active: ctx.posture_active,
+        deviation: ctx.deviation.map(|(_, size)| size),
     }
 }
 
@@ -66,6 +67,7 @@ pub fn idle(command: &Commanded, setup: &Setup, input_seq: Option<u64>) -> Teleo
         time: command.time,
         input_seq,
         posture_active: false,
+        deviation: None,
     }
 }
 

@@ -11,7 +11,7 @@ use crate::core::status::{Status, StatusCode};
 use crate::core::switcher::{Mode, Switcher};
 
 /// The switcher and what was latched when its mode engaged.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct Selection {
     /// Hold / EndEffector / NullSpace with both clutches.
     pub switcher: Switcher,
@@ -23,11 +23,25 @@ pub struct Selection {
     pub engaged_at: f64,
 }
 
+/// At the start nothing is engaged, and a trigger already held (a client that kept sending
+/// through a restart) must be let go and pressed again: a press edge, for every client.
+impl Default for Selection {
+    fn default() -> Self {
+        let mut switcher = Switcher::default();
+        switcher.require_release();
+        Selection {
+            switcher,
+            anchor: None,
+            engaged_group: None,
+            engaged_at: 0.0,
+        }
+    }
+}
+
 impl Selection {
-    /// Back to Hold with no anchor (a reset of the core).
+    /// Back to Hold with no anchor, waiting for a press edge (a reset of the core).
     pub fn reset(&mut self) {
-        self.switcher = Switcher::default();
-        self.anchor = None;
+        *self = Selection::default();
     }
 
     /// Requires a fresh clutch (both triggers let go) before the arm moves again.
@@ -56,7 +70,7 @@ pub fn run(
     if ctx.hold.is_none()
         && let Some(status) = hold_reason(ctx, admission, command.time, setup)
     {
-        ctx.hold(status, false);
+        ctx.hold(status, needs_fresh_clutch(status.code));
     }
     if let Some(hold) = ctx.hold {
         if hold.reclutch {
@@ -72,6 +86,19 @@ pub fn run(
         return None;
     }
     Some(inp)
+}
+
+/// Whether a hold for `code` asks for a press edge before the arm moves again: every loss of
+/// input (none yet, a timeout), a backend fault and a tracking glitch do; a refused message
+/// (malformed, stale) does not, the previous valid one still stands.
+pub fn needs_fresh_clutch(code: StatusCode) -> bool {
+    matches!(
+        code,
+        StatusCode::NoInput
+            | StatusCode::InputTimeout
+            | StatusCode::BackendFault
+            | StatusCode::InputHandJump
+    )
 }
 
 /// Why the input cannot move the arm this cycle, if it cannot: its refusal, a backend fault, no
@@ -243,14 +270,70 @@ mod tests {
     }
 
     #[test]
+    fn every_loss_of_input_and_a_fault_ask_for_a_press_edge_a_refused_message_does_not() {
+        for code in [
+            StatusCode::NoInput,
+            StatusCode::InputTimeout,
+            StatusCode::BackendFault,
+            StatusCode::InputHandJump,
+        ] {
+            assert!(needs_fresh_clutch(code), "{code:?}");
+        }
+        for code in [StatusCode::InputStaleSequence, StatusCode::InputNonFinite] {
+            assert!(!needs_fresh_clutch(code), "{code:?}");
+        }
+    }
+
+    #[test]
+    fn a_trigger_held_through_a_timeout_does_not_engage_again() {
+        let (setup, command) = setup();
+        let measured = MeasuredState::at_rest(&[0.0; 7]);
+        let mut selection = Selection::default();
+        let mut admission = Admission::default();
+        let step = |admission: &Admission, now_late: bool, selection: &mut Selection| {
+            let mut c = command.clone();
+            if now_late {
+                c.time = setup.config.input.timeout + 1.0;
+            }
+            let mut ctx = StepContext::new(None, &measured, 0.001);
+            run(&mut ctx, selection, admission, &c, &setup);
+            (
+                ctx.mode,
+                ctx.hold.map_or(ctx.status.code, |h| h.status.code),
+            )
+        };
+        admission.last_input = Some(input(0.0, 0.0, None));
+        step(&admission, false, &mut selection);
+        admission.last_input = Some(input(1.0, 0.0, None));
+        assert_eq!(step(&admission, false, &mut selection).0, Mode::EndEffector);
+        // The input stops (the trigger was held): timeout, then the same held input again.
+        assert_eq!(
+            step(&admission, true, &mut selection).1,
+            StatusCode::InputTimeout
+        );
+        assert_eq!(
+            step(&admission, false, &mut selection),
+            (Mode::Hold, StatusCode::ReclutchRequired)
+        );
+    }
+
+    #[test]
     fn a_left_clutch_without_a_group_asks_for_one_and_a_new_group_re_anchors() {
         let (setup, command) = setup();
         let measured = MeasuredState::at_rest(&[0.0; 7]);
         let mut selection = Selection::default();
+        // At the start a held trigger waits for a press edge.
         let mut admission = Admission {
             last_input: Some(input(0.0, 1.0, None)),
             ..Admission::default()
         };
+        let mut ctx = StepContext::new(None, &measured, 0.001);
+        run(&mut ctx, &mut selection, &admission, &command, &setup);
+        assert_eq!(ctx.status.code, StatusCode::ReclutchRequired);
+        admission.last_input = Some(input(0.0, 0.0, None));
+        let mut ctx = StepContext::new(None, &measured, 0.001);
+        run(&mut ctx, &mut selection, &admission, &command, &setup);
+        admission.last_input = Some(input(0.0, 1.0, None));
         let mut ctx = StepContext::new(None, &measured, 0.001);
         run(&mut ctx, &mut selection, &admission, &command, &setup);
         assert_eq!(ctx.status.code, StatusCode::NoGroupSelected);

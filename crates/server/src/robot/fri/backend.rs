@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use selfmotion_kinematics::JointVector;
 
-use super::codec::{Framing, decode_monitoring, detect_framing, encode_command};
-use super::proto::{FriCommandMessage, FriMonitoringMessage};
+use super::codec::{Framing, decode_monitoring, detect_framing, encode_command, joints};
+use super::proto::{FriCommandMessage, FriMonitoringMessage, FriSessionState};
 use super::session::{FRI_JOINTS, FriFault, Observation, Session};
 use crate::core::MeasuredState;
 use crate::robot::{Backend, BackendError, check_command};
@@ -46,6 +46,9 @@ pub struct FriBackend {
     /// sent), s.
     arrived: Option<std::time::Instant>,
     reply_latency: Option<f64>,
+    /// The joint positions last sent while commanding (the controller's setpoint since), reset
+    /// when the session leaves COMMANDING_ACTIVE.
+    sent: Option<JointVector>,
 }
 
 impl std::fmt::Debug for FriBackend {
@@ -84,6 +87,7 @@ impl FriBackend {
             started: false,
             arrived: None,
             reply_latency: None,
+            sent: None,
         })
     }
 
@@ -115,6 +119,14 @@ impl FriBackend {
         if let Ok(n) = encode_command(&self.command_msg, framing, &mut self.tx) {
             if self.socket.send_to(&self.tx[..n], peer).is_ok() {
                 self.reply_latency = self.arrived.map(|t| t.elapsed().as_secs_f64());
+                if obs.state == FriSessionState::CommandingActive {
+                    self.sent = self
+                        .command_msg
+                        .command_data
+                        .as_ref()
+                        .and_then(|d| joints(&d.joint_position))
+                        .map(selfmotion_kinematics::joint_vector);
+                }
             }
         }
     }
@@ -199,6 +211,12 @@ impl Backend for FriBackend {
         self.state.q = obs.q;
         self.state.torque = obs.torque;
         self.state.external_torque = obs.external_torque;
+        if obs.state != FriSessionState::CommandingActive {
+            self.sent = None;
+        }
+        // What the controller holds: the last command sent while commanding, else its
+        // interpolator's setpoint (2.x, commanding states) or the commanded joints (1.x).
+        self.state.setpoint = self.sent.or(obs.ipo).or(obs.commanded);
         self.state.report = Some(crate::core::RobotReport {
             session: obs.state as u8,
             quality: obs.quality as u8,
@@ -207,6 +225,7 @@ impl Backend for FriBackend {
             tracking: obs.tracking,
             redundancy: obs.redundancy,
         });
+        self.state.compliant = obs.compliant;
         self.state.t += dt;
         self.started = true;
         self.last = Some(obs);

@@ -17,8 +17,8 @@ use selfmotion_kinematics::JointVector;
 
 use super::codec::{COMMAND_ID, joints};
 use super::proto::{
-    DriveState, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage, FriSessionState,
-    JointValues, MessageCommandData, MessageHeader, SafetyState,
+    ControlMode, DriveState, FriCommandMessage, FriConnectionQuality, FriMonitoringMessage,
+    FriSessionState, JointValues, MessageCommandData, MessageHeader, SafetyState,
 };
 
 /// Joints of an LBR.
@@ -112,6 +112,11 @@ pub struct Observation {
     pub receive_multiplier: u32,
     /// The measured redundancy value (FRI 2.x: the A3 angle, rad), when sent.
     pub redundancy: Option<f64>,
+    /// The controller runs a joint or Cartesian impedance mode (`robot_info.control_mode`):
+    /// the measured joints lie off the setpoint by design.
+    pub compliant: bool,
+    /// The joints the controller reports as last commanded (1.x `commanded_joint_position`).
+    pub commanded: Option<JointVector>,
 }
 
 impl Observation {
@@ -217,6 +222,11 @@ impl Session {
                 .and_then(|d| d.measured_redundancy_information)
                 .map(|r| r.value)
                 .filter(|v| v.is_finite()),
+            compliant: robot.and_then(|r| r.control_mode).is_some_and(|m| {
+                m == ControlMode::JointImpedanceControlmode as i32
+                    || m == ControlMode::CartesianImpedanceControlmode as i32
+            }),
+            commanded: vector(monitor.and_then(|d| joints(&d.commanded_joint_position))),
         })
     }
 
