@@ -34,6 +34,9 @@ def test_send_state_feedback_round_trip(server: Path) -> None:
     first = client.state()
     assert first.mode == "hold" and first.q.shape == (7,)
     p0 = None
+    # The clutch engages on a press edge: the hand comes in released, then presses.
+    client.send(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=0.0))
+    time.sleep(0.05)
     # Clutch and move the hand 5 cm up at the server's pace.
     for k in range(400):
         z = 1.0 + 0.05 * min(1.0, k / 300)

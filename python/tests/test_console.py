@@ -146,7 +146,19 @@ def test_desktop_bars_turn_red_at_a_joint_limit(tmp_path: Path, browser: Browser
         st = client.state()
         assert st.joint_status[0] == "upper_limit"
         assert st.q[0] <= math.radians(170) + 1e-9
-        wait_for(lambda: "limit" in page.locator("#status").inner_text())
+
+        def limit_shown() -> bool:
+            # A starved page whose input paused past the timeout needs a fresh clutch (a press
+            # edge) before it pushes on into the limit: let go of Space, press it, push again.
+            if client.state().status == "reclutch_required":
+                page.keyboard.up("Space")
+                time.sleep(0.1)
+                page.keyboard.down("Space")
+                time.sleep(0.1)
+                page.keyboard.press("KeyD")
+            return "limit" in page.locator("#status").inner_text()
+
+        wait_for(limit_shown)
         page.screenshot(path=str(artifacts_dir() / "console-desktop-limit.png"))
         page.keyboard.up("Space")
         page.close()
@@ -392,8 +404,9 @@ def test_vr_a_lost_link_is_shown_holds_and_reconnecting_needs_a_fresh_clutch(tmp
         (artifacts_dir() / "console-vr-link-lost.json").write_text(f'{{"lost_after_ms": {lost_after:.1f}}}\n')
         assert page.evaluate(f"() => {app}.panel.banner").startswith("connection lost")
         assert page.evaluate(f"() => {app}.scene.live") is False
-        # The loss pattern: three pulses on each controller.
-        wait_for(lambda: page.evaluate(f"() => {app}.xr.pulses.filter((p) => p.amplitude === 1).length") == 6)
+        # The loss pattern: three pulses on each controller (twice, when a starved page saw the
+        # states go stale before the socket closed).
+        wait_for(lambda: page.evaluate(f"() => {app}.xr.pulses.filter((p) => p.amplitude === 1).length") >= 6)
         assert page.evaluate(f"() => {app}.connection.send(null, null, null)") is None
         page.screenshot(path=str(artifacts_dir() / "console-vr-link-lost.png"))
         # The server comes back on the same port: the page reconnects by itself.

@@ -93,6 +93,7 @@ q: FloatArray = np.zeros(kin.dof)
 pose: FloatArray = kin.fk(q)
 names: list[str] = kin.joint_names
 with selfmotion.Session() as s:
+    s.step()
     state = s.step(selfmotion.Hand(position=[0.5, 0.0, 0.5], trigger=1.0))
     mode: Mode = state.mode
     status: str = state.status

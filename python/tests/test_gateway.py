@@ -18,6 +18,8 @@ from websockets.sync.client import ClientConnection, connect
 import selfmotion
 
 HAND = {"position": [0.3, -0.2, 1.0], "orientation": [0, 0, 0, 1], "trigger": 1.0}
+# The same hand released: a client sends it first, the clutch engages on a press edge.
+RELEASED = {**HAND, "trigger": 0.0}
 
 
 def frames(ws: ClientConnection, kind: str, timeout: float = 5.0) -> dict[str, Any]:
@@ -138,7 +140,7 @@ def test_a_dropped_controller_releases_control_and_the_arm_holds(tmp_path: Path)
         p0 = None
         for k in range(60):  # clutch and move 3 cm in z at ≈ 100 Hz
             seq += 1
-            hand = {**HAND, "position": [0.3, -0.2, 1.0 + 0.0005 * k]}
+            hand = {**(HAND if k > 0 else RELEASED), "position": [0.3, -0.2, 1.0 + 0.0005 * k]}
             ws.send(json.dumps({"type": "input", "seq": seq, "right": hand, "left": None, "group": None}))
             if p0 is None and client.state().mode == "end_effector":
                 p0 = client.state().flange[:3, 3].copy()
@@ -173,7 +175,8 @@ def test_a_silent_controller_is_bridged_briefly_then_the_arm_holds(tmp_path: Pat
         client = selfmotion.Client(timeout=10.0, config=srv.config)
         ws = controller(srv.ws)
         for seq in range(1, 21):
-            ws.send(json.dumps({"type": "input", "seq": seq, "right": HAND, "left": None, "group": None}))
+            hand = HAND if seq > 1 else RELEASED
+            ws.send(json.dumps({"type": "input", "seq": seq, "right": hand, "left": None, "group": None}))
             time.sleep(0.01)
         seen = []  # (server time, accepted input sequence, mode, status)
         deadline = time.monotonic() + 30
@@ -272,8 +275,15 @@ def test_a_message_over_the_64_kib_websocket_limit_is_answered_then_the_connecti
         with connect(srv.ws, open_timeout=5, max_size=None) as ws:
             frames(ws, "welcome")
             ws.send("x" * (64 * 1024 + 1))
-            error = frames(ws, "error")
-            assert error["code"] == "oversized" and "64 KiB" in error["message"]
-            with pytest.raises(ConnectionClosed):
+            # An `oversized` error message, then a close with 1009 (message too big) that says the
+            # same (a close frame may overtake the message: the reason carries it too).
+            errors = []
+            with pytest.raises(ConnectionClosed) as closed:
                 for _ in range(1000):
-                    ws.recv(timeout=5)
+                    msg = json.loads(ws.recv(timeout=5))
+                    if msg["type"] == "error":
+                        errors.append(msg)
+            assert all(e["code"] == "oversized" and "64 KiB" in e["message"] for e in errors), errors
+            assert closed.value.rcvd is not None, "closed without a close frame"
+            assert closed.value.rcvd.code == 1009, closed.value.rcvd
+            assert closed.value.rcvd.reason.startswith("oversized") and "64 KiB" in closed.value.rcvd.reason

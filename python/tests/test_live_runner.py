@@ -143,9 +143,15 @@ def test_reaching_the_red_sphere_completes_the_trial(tmp_path: Path) -> None:
     class Participant(Experimenter):
         """Drives the flange up with the right hand once the trial starts."""
 
+        stop = threading.Event()
+
         def __call__(self, prompt: str) -> str:
             if "press Enter to start" in prompt:
-                threading.Thread(target=self.drive, daemon=True).start()
+                # The last trial's hand lets go before this one's starts (its client would
+                # otherwise own the next server's control with a held trigger).
+                self.stop.set()
+                self.stop = threading.Event()
+                threading.Thread(target=self.drive, args=(self.stop,), daemon=True).start()
                 return ""
             if "reached the red sphere" in prompt:
                 # The experimenter presses Enter only once the runner said the trial ended (at
@@ -155,7 +161,7 @@ def test_reaching_the_red_sphere_completes_the_trial(tmp_path: Path) -> None:
                 return ""
             return super().__call__(prompt)
 
-        def drive(self) -> None:
+        def drive(self, stop: threading.Event) -> None:
             deadline = time.monotonic() + 15
             while time.monotonic() < deadline:
                 try:
@@ -166,15 +172,24 @@ def test_reaching_the_red_sphere_completes_the_trial(tmp_path: Path) -> None:
             else:
                 return
             with client:
-                z = 1.0
-                t0 = time.monotonic()
-                while time.monotonic() - t0 < 10:
-                    z += 0.001
-                    try:
-                        client.send(right=Hand([0.3, -0.2, z], [0, 0, 0, 1], trigger=1.0))
-                    except errors.SelfmotionError:
-                        return
-                    time.sleep(0.01)
+                # As an operator would: the hand released, then the clutch pressed while it rises;
+                # when the arm does not follow (this trial's server was not up yet to see the
+                # release: the clutch engages on a press edge), let go and clutch again.
+                z, t0 = 1.0, time.monotonic()
+                try:
+                    while time.monotonic() - t0 < 20 and not stop.is_set():
+                        for _ in range(30):
+                            client.send(right=Hand([0.3, -0.2, z], [0, 0, 0, 1], trigger=0.0))
+                            time.sleep(0.01)
+                        pressed = time.monotonic()
+                        while time.monotonic() - pressed < 2 and not stop.is_set():
+                            z += 0.001
+                            client.send(right=Hand([0.3, -0.2, z], [0, 0, 0, 1], trigger=1.0))
+                            time.sleep(0.01)
+                            if client.state().mode == "end_effector":
+                                pressed = time.monotonic()  # it follows: keep on
+                except errors.SelfmotionError:
+                    return
 
     def say(text: str) -> None:
         if "trial ended" in text:

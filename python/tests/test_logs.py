@@ -18,7 +18,9 @@ def test_recording_round_trip(tmp_path: Path) -> None:
     meta = {"participant": "3", "condition": "2", "trial": "1"}
     with selfmotion.Session(record=path, metadata=meta) as s:
         for k in range(500):
-            st = s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0 + 1e-4 * k), trigger=1.0))
+            # The hand comes in released (k = 0): the clutch engages on a press edge.
+            trigger = 1.0 if k > 0 else 0.0
+            st = s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0 + 1e-4 * k), trigger=trigger))
     log = selfmotion.read_log(path)
     assert set(log) == {
         "/input", "/state", "/feedback", "/tf", "/robot_description", "/joint_states", "/joint_commands", "/scene", "/log",
@@ -36,6 +38,7 @@ def test_recording_round_trip(tmp_path: Path) -> None:
 def test_record_every_decimates_consistently(tmp_path: Path) -> None:
     path = tmp_path / "every10.mcap"
     s = selfmotion.Session(record=path, record_every=10)
+    s.step()
     s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=1.0), periods=1000)
     s.finish()
     log = selfmotion.read_log(path, channels=["/state", "/input"])
@@ -57,6 +60,7 @@ def test_reading_a_missing_or_foreign_file_raises(tmp_path: Path) -> None:
 def test_a_file_cut_short_reads_up_to_its_last_chunk(tmp_path: Path) -> None:
     path = tmp_path / "long.mcap"
     s = selfmotion.Session(record=path)
+    s.step()
     s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=1.0), periods=20000)
     s.finish()
     whole = selfmotion.read_log(path, channels=["/state"])
@@ -71,6 +75,7 @@ def test_a_file_cut_short_reads_up_to_its_last_chunk(tmp_path: Path) -> None:
 def test_columns_are_typed_as_their_schema_says_on_a_utc_time_index(tmp_path: Path) -> None:
     path = tmp_path / "typed.mcap"
     with selfmotion.Session(record=path) as s:
+        s.step()
         st = s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0), trigger=1.0), periods=50)
     log = selfmotion.read_log(path)
     state = log["/state"]
@@ -93,6 +98,7 @@ def test_columns_are_typed_as_their_schema_says_on_a_utc_time_index(tmp_path: Pa
 def test_per_joint_frames_are_named_by_urdf_joint(tmp_path: Path) -> None:
     path = tmp_path / "joints.mcap"
     with selfmotion.Session(record=path) as s:
+        s.step()
         for k in range(100):
             s.step(right=selfmotion.Hand(position=(0.3, -0.2, 1.0 + 1e-4 * k), trigger=1.0))
     log = selfmotion.read_log(path)

@@ -21,6 +21,7 @@ def hand(p: tuple[float, float, float], trigger: float = 1.0, q: tuple[float, ..
 @pytest.mark.parametrize("backend", ["kinematic", "rapier"])
 def test_clutch_and_move_10_cm_moves_the_flange_10_cm(backend: str) -> None:
     s = selfmotion.Session(backend=backend, q0=Q0)
+    s.step(right=hand((0.3, -0.2, 1.0), trigger=0.0))  # released first: a press edge engages
     first = s.step(right=hand((0.3, -0.2, 1.0)))
     assert first.mode == "end_effector" and first.status == "ok"
     p0 = first.flange[:3, 3].copy()
@@ -30,7 +31,7 @@ def test_clutch_and_move_10_cm_moves_the_flange_10_cm(backend: str) -> None:
     st = s.step(right=hand((0.3, -0.1, 1.0)), periods=500)
     moved = st.flange[:3, 3] - p0
     np.testing.assert_allclose(moved, [0, 0.1, 0], atol=2e-3)
-    assert st.t == pytest.approx(1.501)
+    assert st.t == pytest.approx(1.502)
     assert st.q.shape == (7,) and st.q_cmd.shape == (7,)
     assert len(st.joint_status) == 7 and set(st.joint_status) <= {"ok", "near", "lower_limit", "upper_limit"}
     assert st.sigma_min > 0
@@ -38,6 +39,7 @@ def test_clutch_and_move_10_cm_moves_the_flange_10_cm(backend: str) -> None:
 
 def test_releasing_the_trigger_holds() -> None:
     s = selfmotion.Session(q0=Q0)
+    s.step(right=hand((0.3, -0.2, 1.0), trigger=0.0))
     s.step(right=hand((0.3, -0.2, 1.0)), periods=10)
     held = s.step(right=hand((0.5, -0.2, 1.0), trigger=0.0), periods=200)
     assert held.mode == "hold"
@@ -155,6 +157,7 @@ def test_an_obstacle_in_the_configuration_slows_and_stops_the_flange_before_it()
     )
     s = selfmotion.Session(q0=Q0, config_toml=config)
     seen = set()
+    s.step(right=hand((0.3, -0.2, 1.0), trigger=0.0))  # released first: a press edge engages
     st = s.step(right=hand((0.3, -0.2, 1.0)))
     for k in range(1, 3001):
         st = s.step(right=hand((0.3 + 0.1 * k / 1000, -0.2, 1.0)))

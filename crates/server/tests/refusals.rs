@@ -9,7 +9,7 @@ use selfmotion_server::{
     Hand, MeasuredState, Mode, OperatorInput, StatusCode, Teleop, TeleopConfig,
 };
 
-/// Engages EE and moves a little, then feeds `bad`; the arm must hold with `expected`: it
+/// Engages EE and moves a little (2 m/s), then feeds `bad`; the arm must hold with `expected`: it
 /// decelerates within the acceleration limit (never faster than it moved) and comes to rest.
 fn refused(bad: OperatorInput, expected: StatusCode) {
     let mut teleop = teleop();
@@ -19,7 +19,7 @@ fn refused(bad: OperatorInput, expected: StatusCode) {
         let out = teleop.step(
             Some(&input(
                 seq,
-                right_hand([0.01 * seq as f64, 0.0, 1.0], 1.0),
+                right_hand([0.3 + 0.002 * seq as f64, 0.0, 1.0], 1.0),
                 Hand::ABSENT,
                 None,
             )),
@@ -170,4 +170,74 @@ fn measured_state_outside_limits_is_clamped_into_them() {
     q[3] = -3.0; // beyond A4's −120°
     let out = teleop.step(Some(&good(1)), &MeasuredState::at_rest(&q), DT);
     assert!(out.q_cmd[3] >= teleop.chain().lower()[3]);
+}
+
+#[test]
+fn a_tracker_glitching_in_steps_just_under_the_jump_limit_is_refused_and_needs_a_fresh_clutch() {
+    // Six steps of 0.099 m in 6 ms (each under the 0.1 m jump limit): 99 m/s, a glitch.
+    let mut teleop = teleop();
+    let mut m = MeasuredState::at_rest(&Q0);
+    let mut seq = 0;
+    let mut at = |teleop: &mut Teleop, m: &MeasuredState, x: f64, trigger: f64| {
+        seq += 1;
+        teleop.step(
+            Some(&input(
+                seq,
+                right_hand([x, 0.0, 1.0], trigger),
+                Hand::ABSENT,
+                None,
+            )),
+            m,
+            DT,
+        )
+    };
+    let out = at(&mut teleop, &m, 0.5, 1.0);
+    assert_eq!(out.mode, Mode::EndEffector);
+    let start = out.flange.translation.vector;
+    let mut statuses = Vec::new();
+    for k in 1..=6 {
+        let out = at(&mut teleop, &m, 0.5 + 0.099 * k as f64, 1.0);
+        m = follow(&out);
+        statuses.push(out.status.code);
+    }
+    assert_eq!(statuses[0], StatusCode::InputHandJump, "{statuses:?}");
+    // The tracker stays at its new place: refused for the window, then it needs a fresh clutch.
+    let mut last = None;
+    for _ in 0..300 {
+        let out = at(&mut teleop, &m, 0.5 + 0.099 * 6.0, 1.0);
+        m = follow(&out);
+        last = Some(out);
+    }
+    let out = last.unwrap();
+    assert_eq!(out.mode, Mode::Hold);
+    assert_eq!(out.status.code, StatusCode::ReclutchRequired);
+    let moved = (out.flange.translation.vector - start).norm();
+    assert!(moved < 0.005, "the glitch moved the flange {moved} m");
+}
+
+#[test]
+fn a_slow_drift_as_far_as_the_glitch_is_a_hand_and_passes() {
+    // The same 0.594 m at 0.3 m/s: every input accepted, the arm follows.
+    let mut teleop = teleop();
+    let mut m = MeasuredState::at_rest(&Q0);
+    let steps = (0.594 / 0.3 / DT) as u64;
+    for seq in 1..=steps {
+        let x = 0.3 + 0.594 * seq as f64 / steps as f64;
+        let out = teleop.step(
+            Some(&input(
+                seq,
+                right_hand([x, 0.0, 1.0], 1.0),
+                Hand::ABSENT,
+                None,
+            )),
+            &m,
+            DT,
+        );
+        m = follow(&out);
+        assert!(
+            !matches!(out.status.code, StatusCode::InputHandJump),
+            "refused at {x} m"
+        );
+        assert_eq!(out.mode, Mode::EndEffector);
+    }
 }

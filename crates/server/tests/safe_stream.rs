@@ -154,14 +154,15 @@ fn a_late_cycle_runs_once_with_a_bounded_step_and_a_stall_resyncs_and_needs_a_fr
         );
         wall.check(now, &r.output.q_cmd, DT).unwrap();
     }
-    // The process is stopped for 2 s (SIGSTOP): one cycle, holding, re-synced.
+    // The process is stopped for 2 s (SIGSTOP): one cycle, holding, re-synced; the hand moved
+    // on meanwhile.
     now += 2.0;
     seq += 1;
     let r = run(
         &mut c,
         &mut pacer,
         now,
-        &[msg(1, seq, [0.4, 0.0, 1.0], 1.0)],
+        &[msg(1, seq, [0.45, 0.0, 1.0], 1.0)],
     );
     assert_eq!(r.output.status.code, StatusCode::LoopStalled);
     assert_eq!(r.output.mode, Mode::Hold);
@@ -207,7 +208,7 @@ fn rest_to_full_speed_takes_the_acceleration_limit_not_one_cycle() {
     let mut c = cycle();
     let mut pacer = Pacer::new(DT, 5);
     let mut now = 0.0;
-    // Released, engage, then ask for a fast motion (a hand 9 cm away in 1 cm steps).
+    // Released, engage, then ask for a fast motion (a hand 9 cm away in 4 mm steps, 4 m/s).
     run(&mut c, &mut pacer, DT, &[msg(1, 0, [0.3, 0.0, 1.0], 0.0)]);
     now += DT;
     run(
@@ -220,7 +221,7 @@ fn rest_to_full_speed_takes_the_acceleration_limit_not_one_cycle() {
     let mut speeds = Vec::new();
     for k in 1..=200u64 {
         now += DT;
-        let x = 0.3 + 0.01 * (k.min(9)) as f64;
+        let x = 0.3 + (0.004 * k as f64).min(0.09);
         let r = run(
             &mut c,
             &mut pacer,

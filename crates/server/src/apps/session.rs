@@ -14,8 +14,13 @@
 //! session.step(Some(released), None, None, 1).unwrap();
 //! let hand = Hand::at([0.3, -0.2, 1.0], [0.0, 0.0, 0.0, 1.0], 1.0);
 //! let first = session.step(Some(hand), None, None, 1).unwrap();
+//! // The hand rises 5 cm in 0.1 s (a hand, not a glitch: those are refused), then holds.
+//! for k in 1..=100 {
+//!     let z = 1.0 + 0.05 * f64::from(k) / 100.0;
+//!     session.step(Some(Hand::at([0.3, -0.2, z], [0.0, 0.0, 0.0, 1.0], 1.0)), None, None, 1).unwrap();
+//! }
 //! let moved = Hand::at([0.3, -0.2, 1.05], [0.0, 0.0, 0.0, 1.0], 1.0);
-//! let last = session.step(Some(moved), None, None, 500).unwrap();
+//! let last = session.step(Some(moved), None, None, 400).unwrap();
 //! let dz = last.flange.translation.z - first.flange.translation.z;
 //! assert!((dz - 0.05).abs() < 1e-3);
 //! ```

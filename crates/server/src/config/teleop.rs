@@ -158,6 +158,11 @@ pub struct InputConfig {
     pub max_hand_jump: f64,
     /// Largest turn of a tracked hand between two inputs, degrees (default 30).
     pub max_hand_jump_deg: f64,
+    /// Fastest a tracked hand may move over the last 0.1 s of inputs, m/s (default 5: a human
+    /// hand stays below about 5 m/s even in a fast throw; a tracker that glitches in steps just
+    /// under `max_hand_jump` does not). Each comparison allows 5 mm of tracking noise. Faster is
+    /// a glitch: refused (`input_hand_jump`), hold, fresh clutch.
+    pub max_hand_speed: f64,
 }
 
 impl Default for InputConfig {
@@ -169,6 +174,7 @@ impl Default for InputConfig {
             workspace_max: [3.0; 3],
             max_hand_jump: 0.1,
             max_hand_jump_deg: 30.0,
+            max_hand_speed: 5.0,
         }
     }
 }
@@ -721,6 +727,7 @@ impl TeleopConfig {
         }
         positive("input.max_hand_jump", i.max_hand_jump)?;
         positive("input.max_hand_jump_deg", i.max_hand_jump_deg)?;
+        positive("input.max_hand_speed", i.max_hand_speed)?;
         let sh = &self.shaping;
         positive("shaping.acceleration", sh.acceleration)?;
         positive("shaping.cartesian_speed", sh.cartesian_speed)?;

@@ -66,8 +66,14 @@ impl PageSession {
                         Some(Ok(Message::Close(_))) | None => return,
                         Some(Ok(_)) => None,
                         Some(Err(_)) => {
-                            // Over the 64 KiB frame limit (or a broken frame): say why, then end.
+                            // Over the 64 KiB frame limit (or a broken frame): say why, then close
+                            // with 1009 (message too big), as RFC 6455 has it.
                             let _ = ws.send(Message::text(MessageError::Unreadable.to_json())).await;
+                            let close = axum::extract::ws::CloseFrame {
+                                code: axum::extract::ws::close_code::SIZE,
+                                reason: "oversized: a message over the 64 KiB WebSocket limit".into(),
+                            };
+                            let _ = ws.send(Message::Close(Some(close))).await;
                             return;
                         }
                     };

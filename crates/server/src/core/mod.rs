@@ -187,6 +187,8 @@ impl Teleop {
     /// and needs a fresh clutch (the loop stalled, the owner changed, the robot reconnected).
     pub fn request_resync(&mut self, reason: StatusCode) {
         self.sync.resync_request = Some(reason);
+        // The hands moved on while the loop did not look (a stall): their history is stale.
+        self.admission.track = pipeline::admit::HandTrack::default();
     }
 
     /// Requires a fresh clutch (both triggers let go) before the arm moves again, e.g. when

@@ -42,7 +42,8 @@ pub enum StatusCode {
     /// holding; the next valid input re-anchors the clutch.
     InputOutOfWorkspace = 9,
     /// A tracked hand moved or turned farther than `input.max_hand_jump(_deg)` since the
-    /// previous input (a tracking glitch): refused, holding; the next valid input re-anchors.
+    /// previous input, or faster than `input.max_hand_speed` over the last 0.1 s (a tracking
+    /// glitch): refused, holding; a fresh clutch re-anchors.
     InputHandJump = 10,
     /// Another operator client owns control: this client's input is refused (it may watch).
     NotOwner = 11,

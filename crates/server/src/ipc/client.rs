@@ -108,10 +108,6 @@ impl Client {
         }
         let node = open_node().map_err(ClientError::from)?;
         let ports = ClientPorts::open(&node, services, timeout, CLIENT_BUFFER)?;
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.subsec_nanos())
-            .unwrap_or(0);
         Ok(Client {
             input: ports.input,
             state: ports.state,
@@ -120,7 +116,7 @@ impl Client {
             services: services.clone(),
             chain,
             timeout,
-            client_id: (u64::from(std::process::id()) << 32) | u64::from(nanos),
+            client_id: random_client_id(),
             seq: 0,
             epoch: Instant::now(),
             last_state: None,
@@ -272,5 +268,37 @@ impl Client {
                     .flatten()
             },
         )
+    }
+}
+
+/// 64 random bits, drawn afresh for every client: std's hasher keys come from the operating
+/// system's random source, so another local process cannot guess an id from the process id and
+/// the clock (it could still copy one it reads: the local IPC is not authenticated — see
+/// `docs/safety.md`, "Who may send input").
+fn random_client_id() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    h.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn client_ids_are_drawn_at_random_not_from_the_process_and_the_clock() {
+        let ids: std::collections::BTreeSet<u64> =
+            (0..1000).map(|_| super::random_client_id()).collect();
+        assert_eq!(ids.len(), 1000, "no two alike");
+        // The old scheme put the process id in the high half: none of these share it.
+        let pid = u64::from(std::process::id());
+        assert!(ids.iter().filter(|id| *id >> 32 == pid).count() <= 1);
+        // Roughly half the bits set on average: random, not counters.
+        let ones: u32 = ids.iter().map(|id| id.count_ones()).sum();
+        let mean = f64::from(ones) / 1000.0;
+        assert!((28.0..36.0).contains(&mean), "{mean}");
     }
 }

@@ -144,7 +144,7 @@ pub fn layouts() -> Vec<MessageLayout> {
         layout!(
             MeasuredStateMsg,
             "selfmotion::MeasuredState",
-            [t, dof, collision, q, qd]
+            [t, dof, collision, q, qd, setpoint, has_setpoint, compliant]
         ),
     ]
 }

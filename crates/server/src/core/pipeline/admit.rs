@@ -18,6 +18,91 @@ pub struct Admission {
     pub last_input_time: f64,
     /// The tracked hands of the previous input received (accepted or not), for the jump check.
     pub last_hands: [Option<Hand>; 2],
+    /// Where the hands of the accepted inputs were over the last [`SPEED_WINDOW`], for the
+    /// hand-speed check.
+    pub track: HandTrack,
+}
+
+/// How far back the hand-speed check looks, s.
+pub const SPEED_WINDOW: f64 = 0.1;
+/// Tracking noise each hand-speed comparison allows, m.
+pub const SPEED_SLACK: f64 = 0.005;
+/// Accepted inputs the hand-speed check remembers (the newest; at 1 kHz the window holds 100,
+/// of which every fourth is kept).
+const TRACK_LEN: usize = 32;
+/// Least time between two remembered inputs, s.
+const TRACK_SPACING: f64 = SPEED_WINDOW / TRACK_LEN as f64;
+
+/// The hands of recent accepted inputs: core time and position per hand (`None` untracked).
+#[derive(Debug, Clone, Copy)]
+pub struct HandTrack {
+    at: [f64; TRACK_LEN],
+    hands: [[Option<[f64; 3]>; 2]; TRACK_LEN],
+    len: usize,
+    next: usize,
+}
+
+impl Default for HandTrack {
+    fn default() -> Self {
+        HandTrack {
+            at: [0.0; TRACK_LEN],
+            hands: [[None; 2]; TRACK_LEN],
+            len: 0,
+            next: 0,
+        }
+    }
+}
+
+impl HandTrack {
+    /// Whether a tracked hand of `inp` at core time `now` would have moved faster than
+    /// `max_speed` (m/s) from any remembered place within the window, beyond the slack.
+    pub fn too_fast(&self, inp: &OperatorInput, now: f64, max_speed: f64) -> bool {
+        let hands = [&inp.right, &inp.left];
+        (0..self.len).any(|k| {
+            let span = now - self.at[k];
+            span > 0.0
+                && span <= SPEED_WINDOW
+                && (0..2).any(|h| match self.hands[k][h] {
+                    Some(p) if hands[h].tracked && hands[h].is_finite() => {
+                        let q = hands[h].position;
+                        let d =
+                            ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2))
+                                .sqrt();
+                        d - SPEED_SLACK > max_speed * span
+                    }
+                    _ => false,
+                })
+        })
+    }
+
+    /// Remembers the hands of an accepted input at core time `now`: the newest entry is always
+    /// the last accepted input, the ones before it at least `TRACK_SPACING` apart (the oldest
+    /// overwritten).
+    pub fn push(&mut self, inp: &OperatorInput, now: f64) {
+        let newest = (self.next + TRACK_LEN - 1) % TRACK_LEN;
+        let before = (self.next + TRACK_LEN - 2) % TRACK_LEN;
+        let slot = if self.len >= 2 && now - self.at[before] < TRACK_SPACING {
+            newest
+        } else {
+            let slot = self.next;
+            self.next = (self.next + 1) % TRACK_LEN;
+            self.len = (self.len + 1).min(TRACK_LEN);
+            slot
+        };
+        self.at[slot] = now;
+        self.hands[slot] = [
+            inp.right.tracked.then_some(inp.right.position),
+            inp.left.tracked.then_some(inp.left.position),
+        ];
+        // A hand that lost tracking comes back as a new start (as for the jump check).
+        for (h, hand) in [&inp.right, &inp.left].into_iter().enumerate() {
+            if !hand.tracked {
+                for entry in &mut self.hands {
+                    entry[h] = None;
+                }
+            }
+        }
+    }
 }
 
 impl Admission {
@@ -26,6 +111,7 @@ impl Admission {
         self.last_input = None;
         self.last_seq = None;
         self.last_hands = [None; 2];
+        self.track = HandTrack::default();
     }
 }
 
@@ -88,13 +174,16 @@ pub fn admit_input(
             let checked = inp
                 .validate(setup.groups.len(), config.quaternion_tolerance)
                 .and_then(|()| inp.check_workspace(config))
-                .and(if jump {
-                    Err(StatusCode::InputHandJump)
-                } else {
-                    Ok(())
-                });
+                .and(
+                    if jump || admission.track.too_fast(inp, now, config.max_hand_speed) {
+                        Err(StatusCode::InputHandJump)
+                    } else {
+                        Ok(())
+                    },
+                );
             match checked {
                 Ok(()) => {
+                    admission.track.push(inp, now);
                     admission.last_seq = Some(inp.seq);
                     admission.last_input = Some(*inp);
                     admission.last_input_time = now;
@@ -196,7 +285,7 @@ mod tests {
     }
 
     #[test]
-    fn a_jump_is_refused_once_and_the_hand_accepted_from_its_new_place() {
+    fn a_jump_is_refused_and_the_hand_accepted_from_its_new_place_once_the_window_passed() {
         let (setup, _) = setup();
         let mut admission = Admission::default();
         admit_input(&mut admission, &input(1, [0.3, -0.2, 1.0]), &setup, 0.0);
@@ -205,9 +294,29 @@ mod tests {
             admit_input(&mut admission, &input(2, far), &setup, 0.001),
             Some(StatusCode::InputHandJump)
         );
+        // Not a jump from the previous input any more, but 0.2 m in 2 ms is no hand.
         assert_eq!(
             admit_input(&mut admission, &input(3, far), &setup, 0.002),
+            Some(StatusCode::InputHandJump)
+        );
+        assert_eq!(
+            admit_input(&mut admission, &input(4, far), &setup, 0.2),
             None
         );
+    }
+
+    #[test]
+    fn the_speed_check_keeps_the_last_input_and_spaced_ones_before_it() {
+        let mut track = HandTrack::default();
+        let at = |x: f64| input(1, [x, -0.2, 1.0]);
+        for k in 0..1000 {
+            track.push(&at(0.3 + 1e-3 * k as f64), k as f64 * 1e-3);
+        }
+        assert_eq!(track.len, TRACK_LEN);
+        let newest = (track.next + TRACK_LEN - 1) % TRACK_LEN;
+        assert_eq!(track.at[newest], 0.999, "the newest is the last input");
+        // 1 m/s for a second: a hand; the same place 6 mm off within 1 ms: a glitch.
+        assert!(!track.too_fast(&at(0.3 + 1.0), 1.0, 5.0));
+        assert!(track.too_fast(&at(0.3 + 0.999 + 0.011), 1.0, 5.0));
     }
 }
