@@ -70,7 +70,14 @@ def stopped(client: selfmotion.Client, tol: float = 2e-4, timeout: float = 30.0)
     return wait_for(still, timeout)
 
 
-def arrive(client: selfmotion.Client, target: np.ndarray, nudge: Any, tol: float = 1.5e-3, timeout: float = 60.0) -> np.ndarray:
+def arrive(
+    client: selfmotion.Client,
+    target: np.ndarray,
+    nudge: Any,
+    tol: float = 1.5e-3,
+    timeout: float = 60.0,
+    reclutch: Any = None,
+) -> np.ndarray:
     """The flange at rest within `tol` of `target`: while it rests short of it (or past it),
     `nudge(error)` moves the operator's hand on by the error along the robot's z. A page starved
     of CPU sends its hands late; a gap longer than the input timeout holds the arm and the next
@@ -83,6 +90,11 @@ def arrive(client: selfmotion.Client, target: np.ndarray, nudge: Any, tol: float
         if np.linalg.norm(p - target) < tol:
             return p
         assert time.monotonic() < deadline, f"the flange rests at {p}, not at {target}"
+        if reclutch is not None and client.state().status == "reclutch_required":
+            # A hold on the way (a stalled loop, a starved page) asks for a fresh clutch: let go
+            # and press again, as the operator would.
+            reclutch()
+            continue
         nudge(error)
 
 
@@ -112,7 +124,13 @@ def test_desktop_clutch_and_move_10_cm(tmp_path: Path, browser: Browser) -> None
                 page.keyboard.press(key)
                 time.sleep(0.03)
 
-        p1 = arrive(client, p0 + [0, 0, 0.10], keys)
+        def space_again() -> None:
+            page.keyboard.up("Space")
+            time.sleep(0.1)
+            page.keyboard.down("Space")
+            wait_for(lambda: client.state().mode == "end_effector")
+
+        p1 = arrive(client, p0 + [0, 0, 0.10], keys, reclutch=space_again)
         np.testing.assert_allclose(p1 - p0, [0, 0, 0.10], atol=2e-3)
         page.keyboard.up("Space")
         wait_for(lambda: client.state().mode == "hold")
@@ -230,7 +248,13 @@ def vr_clutch_and_move_up(page: Page, client: selfmotion.Client) -> np.ndarray:
         height[0] += error
         set_controller(page, "right", [0.2, height[0], -0.3])
 
-    return arrive(client, p0 + [0, 0, 0.10], raise_by) - p0
+    def trigger_again() -> None:
+        button(page, "right", "trigger", 0.0)
+        time.sleep(0.1)
+        button(page, "right", "trigger", 1.0)
+        wait_for(lambda: client.state().mode == "end_effector")
+
+    return arrive(client, p0 + [0, 0, 0.10], raise_by, reclutch=trigger_again) - p0
 
 
 def test_vr_clutch_and_move_10_cm(tmp_path: Path, browser: Browser) -> None:

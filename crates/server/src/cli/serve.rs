@@ -69,11 +69,12 @@ pub fn run(args: Args) -> Result<Outcome, String> {
     let summary = crate::apps::serve::serve_with(&c, &options, |line| println!("{line}"))
         .map_err(|e| e.to_string())?;
     println!(
-        "stopped after {} cycles: {} overruns, {} late cycles, {} stalls, {} inputs from {} clients",
+        "stopped after {} cycles: {} overruns, {} late cycles, {} stalls (longest {:.0} ms), {} inputs from {} clients",
         summary.cycles,
         summary.overruns,
         summary.late_cycles,
         summary.stalls,
+        summary.longest_stall * 1e3,
         summary.inputs,
         summary.clients
     );

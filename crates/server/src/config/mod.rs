@@ -276,8 +276,25 @@ pub struct LoopConfig {
     /// An external robot silent for longer than this (s) holds the loop.
     pub external_timeout: f64,
     /// More missed periods than this in one gap (the process was stopped or starved) hold the
-    /// arm, drop the clutch and re-sync to the measured state (default 5).
+    /// arm, drop the clutch and re-sync to the measured state (default 5). `stall_after_ms`,
+    /// when given, sets the same threshold as a time.
     pub max_missed_periods: u64,
+    /// A gap between two cycles longer than this, ms, is a stall (hold, fresh clutch, re-sync);
+    /// default none: `max_missed_periods` periods late (5 ms at 1 kHz). A loaded host that
+    /// stalls every few tenths of a second drops the clutch each time — set it to what the
+    /// robot tolerates without commands (the status line reports the stalls and the longest).
+    pub stall_after_ms: Option<f64>,
+}
+
+impl LoopConfig {
+    /// Missed periods of `period` s allowed in one gap before it is a stall.
+    pub fn allowed_missed_periods(&self, period: f64) -> u64 {
+        match self.stall_after_ms {
+            // A gap of `ms` is (ms / period − 1) missed periods.
+            Some(ms) => ((ms * 1e-3 / period) - 1.0).floor().max(0.0) as u64,
+            None => self.max_missed_periods,
+        }
+    }
 }
 
 impl Default for LoopConfig {
@@ -291,6 +308,7 @@ impl Default for LoopConfig {
             max_inputs_per_cycle: 64,
             external_timeout: 0.1,
             max_missed_periods: 5,
+            stall_after_ms: None,
         }
     }
 }
@@ -400,6 +418,14 @@ impl ServerConfig {
                 reason: "must be positive".into(),
             });
         }
+        if let Some(ms) = l.stall_after_ms
+            && !(ms.is_finite() && ms * 1e-3 > 1.0 / l.rate_hz)
+        {
+            return Err(ConfigError::InvalidValue {
+                field: "loop.stall_after_ms",
+                reason: format!("must be longer than one period ({} ms)", 1e3 / l.rate_hz),
+            });
+        }
         let s = &self.simulation;
         if s.substeps == 0
             || s.solver_iterations == 0
@@ -500,5 +526,30 @@ impl ServerConfig {
             });
         }
         Ok(q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stall_threshold_is_a_time_when_given_and_a_gap_longer_than_it_stalls() {
+        let mut l = LoopConfig::default();
+        assert_eq!(l.allowed_missed_periods(0.001), 5);
+        l.stall_after_ms = Some(20.0);
+        let allowed = l.allowed_missed_periods(0.001);
+        let mut pacer = crate::Pacer::new(0.001, allowed);
+        pacer.tick(0.0);
+        assert!(
+            !pacer.tick(0.020).stalled,
+            "a 20 ms gap is not longer than 20 ms"
+        );
+        assert!(pacer.tick(0.0415).stalled, "21.5 ms is");
+        for bad in ["0.5", "1.0", "-3.0", "nan"] {
+            let text = format!("[loop]\nstall_after_ms = {bad}\n");
+            assert!(ServerConfig::from_toml(&text).is_err(), "{bad}");
+        }
+        assert!(ServerConfig::from_toml("[loop]\nstall_after_ms = 20.0\n").is_ok());
     }
 }

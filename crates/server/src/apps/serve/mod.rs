@@ -93,8 +93,11 @@ pub struct ServeSummary {
     pub overruns: u64,
     /// Cycles that started more than a period late (each ran once, none caught up).
     pub late_cycles: u64,
-    /// Stalls: gaps of more than `loop.max_missed_periods` periods (each re-synced the core).
+    /// Stalls: gaps longer than `loop.stall_after_ms` (or `loop.max_missed_periods` periods;
+    /// each re-synced the core).
     pub stalls: u64,
+    /// The longest stall, s (0 without one).
+    pub longest_stall: f64,
     /// Inputs received.
     pub inputs: u64,
     /// Distinct clients seen.
@@ -208,7 +211,7 @@ pub fn serve_with(
     let max_missed = if clocked {
         u64::MAX
     } else {
-        config.loop_.max_missed_periods
+        config.loop_.allowed_missed_periods(dt)
     };
     let mut pacer = Pacer::new(dt, max_missed);
     let start = Instant::now();
@@ -237,6 +240,9 @@ pub fn serve_with(
         let tick = pacer.tick(now);
         summary.late_cycles += u64::from(tick.missed > 0);
         summary.stalls += u64::from(tick.stalled);
+        if tick.stalled {
+            summary.longest_stall = summary.longest_stall.max((tick.missed + 1) as f64 * dt);
+        }
         inputs.clear();
         while inputs.len() < config.loop_.max_inputs_per_cycle {
             let Ok(Some(sample)) = ports.input.receive() else {
@@ -283,6 +289,8 @@ pub fn serve_with(
             owner,
             fault,
             recording_failed: stats.recording_failed,
+            stalls: summary.stalls,
+            longest_stall: summary.longest_stall,
         });
         if max_duration.is_some_and(|d| woke - start >= d) {
             break;

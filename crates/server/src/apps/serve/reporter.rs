@@ -29,6 +29,9 @@ pub(super) struct CycleSample {
     pub owner: Option<u64>,
     pub fault: Option<BackendError>,
     pub recording_failed: bool,
+    /// Stalls so far, and the longest, s.
+    pub stalls: u64,
+    pub longest_stall: f64,
 }
 
 /// What the reporter writes to: the status line and events (stdout), errors (stderr).
@@ -128,7 +131,7 @@ fn status_text(errors: &mut [f64], computes: &mut [f64], span: f64, s: &CycleSam
     errors.sort_by(|a, b| a.total_cmp(b));
     computes.sort_by(|a, b| a.total_cmp(b));
     format!(
-        "t={:.0}s mode={} status={} rate={:.0}Hz period_error_p50={:.0}us p99={:.0}us compute_p99={:.0}us overruns={} clients={} owner={} dropped={} recording={}",
+        "t={:.0}s mode={} status={} rate={:.0}Hz period_error_p50={:.0}us p99={:.0}us compute_p99={:.0}us overruns={} stalls={} longest_stall={:.0}ms clients={} owner={} dropped={} recording={}",
         s.t,
         s.mode.as_str(),
         s.status.as_str(),
@@ -137,6 +140,8 @@ fn status_text(errors: &mut [f64], computes: &mut [f64], span: f64, s: &CycleSam
         percentile(errors, 0.99) * 1e6,
         percentile(computes, 0.99) * 1e6,
         s.overruns,
+        s.stalls,
+        s.longest_stall * 1e3,
         s.clients,
         s.owner.map_or("none".to_owned(), |o| o.to_string()),
         s.dropped,
