@@ -64,11 +64,12 @@ impl HandTrack {
                 && span <= SPEED_WINDOW
                 && (0..2).any(|h| match self.hands[k][h] {
                     Some(p) if hands[h].tracked && hands[h].is_finite() => {
+                        // d − slack > v·span, compared squared (no square root per entry).
                         let q = hands[h].position;
-                        let d =
-                            ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2))
-                                .sqrt();
-                        d - SPEED_SLACK > max_speed * span
+                        let d2 =
+                            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2);
+                        let reach = SPEED_SLACK + max_speed * span;
+                        d2 > reach * reach
                     }
                     _ => false,
                 })
