@@ -160,8 +160,8 @@ pub struct InputConfig {
     pub max_hand_jump_deg: f64,
     /// Fastest a tracked hand may move over the last 0.1 s of inputs, m/s (default 5: a human
     /// hand stays below about 5 m/s even in a fast throw; a tracker that glitches in steps just
-    /// under `max_hand_jump` does not). Each comparison allows 5 mm of tracking noise. Faster is
-    /// a glitch: refused (`input_hand_jump`), hold, fresh clutch.
+    /// under `max_hand_jump` does not). Each comparison allows 2 cm for tracking noise and bunched
+    /// arrivals. Faster is a glitch: refused (`input_hand_jump`), hold, fresh clutch.
     pub max_hand_speed: f64,
 }
 

@@ -25,8 +25,11 @@ pub struct Admission {
 
 /// How far back the hand-speed check looks, s.
 pub const SPEED_WINDOW: f64 = 0.1;
-/// Tracking noise each hand-speed comparison allows, m.
-pub const SPEED_SLACK: f64 = 0.005;
+/// What each hand-speed comparison allows beyond the speed, m: tracking noise, and inputs that
+/// arrive bunched (a starved page or a jittery network delivers a few frames within one cycle,
+/// so they look faster on the server's clock than the hand moved). A glitch still shows over
+/// the longer spans of the window.
+pub const SPEED_SLACK: f64 = 0.02;
 /// Accepted inputs the hand-speed check remembers (the newest; at 1 kHz the window holds 100,
 /// of which every fourth is kept).
 const TRACK_LEN: usize = 32;
@@ -316,8 +319,8 @@ mod tests {
         assert_eq!(track.len, TRACK_LEN);
         let newest = (track.next + TRACK_LEN - 1) % TRACK_LEN;
         assert_eq!(track.at[newest], 0.999, "the newest is the last input");
-        // 1 m/s for a second: a hand; the same place 6 mm off within 1 ms: a glitch.
+        // 1 m/s for a second: a hand; 3 cm off the last place within 1 ms: a glitch.
         assert!(!track.too_fast(&at(0.3 + 1.0), 1.0, 5.0));
-        assert!(track.too_fast(&at(0.3 + 0.999 + 0.011), 1.0, 5.0));
+        assert!(track.too_fast(&at(0.3 + 0.999 + 0.03), 1.0, 5.0));
     }
 }
