@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use selfmotion_kinematics::Chain;
+use selfmotion_kinematics::{Chain, JointVector, joint_vector};
 
 use crate::config::{BackendKind, ServerConfig};
 use crate::record::{Recorder, RecorderError, RecordingSetup, Scene};
@@ -128,4 +128,62 @@ pub fn start_recorder_with(
     let setup = recording_setup(config, chain, scenarios);
     path.map(|p| Recorder::start_with(p, chain, &setup))
         .transpose()
+}
+
+/// The check a simulated robot controller (`fri-sim`, `robot-sim`) makes of each command, as a
+/// real one does: refused when a joint is not a number, outside its position limits, or farther
+/// from the position it holds than its velocity limit allows over the time since (10 % margin).
+#[derive(Debug, Clone, Copy)]
+pub struct ControllerCheck {
+    dof: usize,
+    lower: JointVector,
+    upper: JointVector,
+    velocity: JointVector,
+}
+
+impl ControllerCheck {
+    /// The check for `chain`'s limits.
+    pub fn of(chain: &Chain) -> Self {
+        ControllerCheck {
+            dof: chain.dof(),
+            lower: joint_vector(chain.lower()),
+            upper: joint_vector(chain.upper()),
+            velocity: joint_vector(chain.velocity_limits()),
+        }
+    }
+
+    /// Whether `q` is refused by a controller holding `held` for `seconds`.
+    pub fn refuses(&self, held: &JointVector, q: &JointVector, seconds: f64) -> bool {
+        let allowed = seconds * 1.1;
+        (0..self.dof).any(|i| {
+            !q[i].is_finite()
+                || q[i] < self.lower[i]
+                || q[i] > self.upper[i]
+                || (q[i] - held[i]).abs() > self.velocity[i] * allowed
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_controller_check_refuses_steps_limits_and_nan_and_takes_the_rest() {
+        let chain = Chain::iiwa7();
+        let check = ControllerCheck::of(&chain);
+        let held = joint_vector(&[0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0]);
+        let v = chain.velocity_limits()[0];
+        let mut q = held;
+        q[0] += v * 0.001;
+        assert!(!check.refuses(&held, &q, 0.001), "one period at full speed");
+        q[0] = held[0] + v * 0.0012;
+        assert!(check.refuses(&held, &q, 0.001), "beyond the 10 % margin");
+        assert!(!check.refuses(&held, &q, 0.002), "over two periods");
+        let mut q = held;
+        q[3] = chain.lower()[3] - 1e-6;
+        assert!(check.refuses(&held, &q, 10.0));
+        q[3] = f64::NAN;
+        assert!(check.refuses(&held, &q, 10.0));
+    }
 }

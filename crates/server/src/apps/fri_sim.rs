@@ -201,8 +201,7 @@ pub fn fri_sim(
     socket.set_nonblocking(true)?;
     // The signal handling is installed by the command line, before anything else.
     let mut rng = fastrand::Rng::with_seed(options.seed);
-    let velocity = joint_vector(chain.velocity_limits());
-    let (lower, upper) = (joint_vector(chain.lower()), joint_vector(chain.upper()));
+    let check = super::build::ControllerCheck::of(&chain);
 
     let mut summary = FriSimSummary::default();
     let mut state = FriSessionState::Idle;
@@ -282,14 +281,7 @@ pub fn fri_sim(
         // In ACTIVE: the client's command, after the controller's own checks.
         if state == FriSessionState::CommandingActive {
             if let Some(c) = latest_command.take() {
-                let allowed = period * f64::from(since_applied) * 1.1;
-                let bad = (0..7).any(|i| {
-                    !c[i].is_finite()
-                        || c[i] < lower[i]
-                        || c[i] > upper[i]
-                        || (c[i] - ipo[i]).abs() > velocity[i] * allowed
-                });
-                if bad {
+                if check.refuses(&ipo, &c, period * f64::from(since_applied)) {
                     summary.rejected += 1;
                     eprintln!(
                         "fri-sim: t={t:.3}s command rejected (a step beyond the velocity limits, a joint outside its limits or not a number): motion aborted"

@@ -56,8 +56,7 @@ pub fn robot_sim(
     let start = Instant::now();
     let mut deadline = start;
     let mut summary = RobotSimSummary::default();
-    let velocity = selfmotion_kinematics::joint_vector(chain.velocity_limits());
-    let (lower, upper) = (chain.lower(), chain.upper());
+    let check = super::build::ControllerCheck::of(&chain);
     // The server time of the last accepted command (a later one may step that long's worth).
     let mut accepted_at: Option<f64> = None;
     loop {
@@ -80,14 +79,7 @@ pub fn robot_sim(
             // The controller's own check; a bad command is refused (the robot keeps its last
             // target), as a driver would.
             let gap = accepted_at.map_or(config.period(), |t| (cmd.t - t).max(config.period()));
-            let allowed = gap * 1.1;
-            let bad = (0..robot.dof()).any(|i| {
-                !q[i].is_finite()
-                    || q[i] < lower[i]
-                    || q[i] > upper[i]
-                    || (q[i] - setpoint[i]).abs() > velocity[i] * allowed
-            });
-            if bad {
+            if check.refuses(&setpoint, &q, gap) {
                 summary.rejected += 1;
             } else if robot.command(&q).is_ok() {
                 setpoint = q;
