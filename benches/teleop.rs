@@ -2,7 +2,8 @@
 //!
 //! `cargo bench -p selfmotion-server --bench teleop`; figures go to `benches/README.md`. The
 //! baselines in the same run are the bare kinematics update the step contains, and the same
-//! steps with command shaping switched off (the cost of shaping); the end-effector step with
+//! steps with command shaping switched off (the cost of shaping) and with jerk limiting switched
+//! off (`jerk = inf`: the cost of the jerk stage, and of the tremor filter); the end-effector step with
 //! shaping is the baseline of the automatic posture task. Group `clearance`: the distance check of
 //! one cycle (8 links, the floor, 3 obstacles, the self pairs) alone and inside the step, against
 //! the same step without it (no floor, no self pairs, no obstacles: no pair to check).
@@ -26,14 +27,36 @@ fn step(c: &mut Criterion) {
         b.iter(|| state.update(&chain, black_box(&Q0)).unwrap())
     });
 
-    for (name, right_trigger, left_trigger, shaping, posture) in [
-        ("end_effector", 1.0, 0.0, true, false),
-        ("null_space", 0.0, 1.0, true, false),
+    // (name, right trigger, left trigger, shaping, jerk, tremor filter Hz, posture task)
+    let inf = f64::INFINITY;
+    for (name, right_trigger, left_trigger, shaping, jerk, smoothing, posture) in [
+        ("end_effector", 1.0, 0.0, true, 5000.0, 0.0, false),
+        ("null_space", 0.0, 1.0, true, 5000.0, 0.0, false),
+        (
+            "baseline_end_effector_without_jerk",
+            1.0,
+            0.0,
+            true,
+            inf,
+            0.0,
+            false,
+        ),
+        (
+            "baseline_null_space_without_jerk",
+            0.0,
+            1.0,
+            true,
+            inf,
+            0.0,
+            false,
+        ),
         (
             "baseline_end_effector_without_shaping",
             1.0,
             0.0,
             false,
+            5000.0,
+            0.0,
             false,
         ),
         (
@@ -41,12 +64,33 @@ fn step(c: &mut Criterion) {
             0.0,
             1.0,
             false,
+            5000.0,
+            0.0,
             false,
         ),
-        ("end_effector_with_posture_task", 1.0, 0.0, true, true),
+        (
+            "end_effector_with_tremor_filter",
+            1.0,
+            0.0,
+            true,
+            5000.0,
+            3.0,
+            false,
+        ),
+        (
+            "end_effector_with_posture_task",
+            1.0,
+            0.0,
+            true,
+            5000.0,
+            0.0,
+            true,
+        ),
     ] {
         let mut config = TeleopConfig::default();
         config.shaping.enabled = shaping;
+        config.shaping.jerk = jerk;
+        config.shaping.smoothing_hz = smoothing;
         config.posture.enabled = posture;
         let mut cycle = cycling(
             Teleop::new(Chain::iiwa7(), config).unwrap(),

@@ -864,3 +864,84 @@ fn the_same_inputs_give_bit_identical_distances() {
     };
     assert_eq!(run(), run());
 }
+
+/// A box whose top face is `depth` m above the flange, 0.2 m wide and reaching 0.3 m down:
+/// the wrist dips into it from above.
+fn box_around_the_wrist(depth: f64) -> ObstacleConfig {
+    let flange = Chain::iiwa7().flange_pose(&Q0).unwrap().translation.vector;
+    ObstacleConfig::cuboid(
+        "crate",
+        [0.2, 0.2, 0.3],
+        [flange.x, flange.y, flange.z + depth - 0.15],
+    )
+}
+
+#[test]
+fn started_inside_a_box_every_way_out_moves_and_only_deeper_is_refused() {
+    // Issue 27 item 5: the first state already reports the contact with its pair; after a fresh
+    // clutch, any hand direction that does not push the wrist deeper moves the arm (up and out,
+    // and sideways towards the box's sides), at no more than the escape speed; down, deeper in,
+    // does nothing.
+    let obstacles = [box_around_the_wrist(0.03)];
+    let directions: [(&str, Vector3<f64>, bool); 6] = [
+        ("+z", Vector3::z(), true),
+        ("+x", Vector3::x(), true),
+        ("-x", -Vector3::x(), true),
+        ("+y", Vector3::y(), true),
+        ("-y", -Vector3::y(), true),
+        ("-z", -Vector3::z(), false),
+    ];
+    let chain = Chain::iiwa7();
+    for (name, direction, leads_out) in directions {
+        let mut run = Run {
+            teleop: Teleop::with_obstacles(chain.clone(), TeleopConfig::default(), &obstacles)
+                .unwrap(),
+            measured: MeasuredState::at_rest(&Q0),
+            seq: 0,
+        };
+        let home = Vector3::new(0.3, -0.2, 1.0);
+        let first = run.step(right_hand(home.into(), 0.0), Hand::ABSENT, None);
+        assert_eq!(
+            first.status.code,
+            StatusCode::Collision,
+            "{name}: {:?} at {} m",
+            first.status,
+            scene_distance(&obstacles, &run.q())
+        );
+        assert_eq!(first.status.pair.map(|p| p.1), Some(Body::Obstacle(0)));
+        for _ in 0..5 {
+            run.step(right_hand(home.into(), 0.0), Hand::ABSENT, None);
+        }
+        let start = chain.flange_pose(&run.q()).unwrap().translation.vector;
+        let depth0 = scene_distance(&obstacles, &run.q());
+        let mut hand = home;
+        let mut fastest = 0.0f64;
+        let mut last = start;
+        let mut referee = Referee::new(&obstacles);
+        for k in 0..1000 {
+            hand += direction * (0.05 * DT);
+            let out = run.step(right_hand(hand.into(), 1.0), Hand::ABSENT, None);
+            let flange = out.flange.translation.vector;
+            fastest = fastest.max((flange - last).norm() / DT);
+            last = flange;
+            // Never deeper than at the start (the referee's own model, every 20 ms).
+            if k % 20 == 0 {
+                assert!(
+                    referee.distance(&run.q()) >= depth0 - 1e-6,
+                    "{name}: deeper"
+                );
+            }
+        }
+        let moved = (last - start).dot(&direction);
+        if leads_out {
+            assert!(
+                moved > 0.02,
+                "{name}: the flange moved {moved} m along the hand"
+            );
+        } else {
+            assert!(moved < 1e-3, "{name}: pushed {moved} m deeper");
+        }
+        // At most the escape speed (0.25 of 0.25 m/s) while in contact.
+        assert!(fastest <= 0.0625 + 2e-3, "{name}: {fastest} m/s");
+    }
+}

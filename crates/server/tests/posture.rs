@@ -106,6 +106,27 @@ fn with_the_posture_task_a_closed_hand_path_does_not_walk_the_arm_into_its_limit
 }
 
 #[test]
+fn jerk_limiting_keeps_the_first_lap_tracking_error_within_a_millimetre_of_unlimited() {
+    for q0 in start_poses() {
+        let limited = circle(core(false), &q0, 2.0);
+        let mut config = TeleopConfig::default();
+        config.shaping.jerk = f64::INFINITY;
+        let unlimited = circle(Teleop::new(Chain::iiwa7(), config).unwrap(), &q0, 2.0);
+        assert!(
+            (limited.first_lap_error - unlimited.first_lap_error).abs() < 1e-3,
+            "from {q0:?}: {:.3} mm jerk-limited, {:.3} mm without",
+            limited.first_lap_error * 1e3,
+            unlimited.first_lap_error * 1e3
+        );
+        eprintln!(
+            "from {q0:?}: first-lap error {:.4} mm jerk-limited, {:.4} mm without",
+            limited.first_lap_error * 1e3,
+            unlimited.first_lap_error * 1e3
+        );
+    }
+}
+
+#[test]
 fn without_the_posture_task_the_arm_drifts_into_a_limit_on_the_same_path() {
     // The finding the task answers: pseudo-inverse control is not repeatable.
     let q0 = ServerConfig::default().q_start(&Chain::iiwa7()).unwrap();

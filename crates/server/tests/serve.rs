@@ -252,6 +252,16 @@ fn bad_inputs_hold_the_arm_with_their_status_and_the_server_keeps_running() {
     let client = Client::connect(&server);
     let mut seq = 0;
     let mut send = |m: &dyn Fn(u64) -> OperatorInputMsg| {
+        // A valid input first renews the lease: refused inputs do not, and the waits below may
+        // add up to more than the lease on a loaded machine (the stale one would then be a new
+        // owner's first input, accepted).
+        seq += 1;
+        client.send(msg(seq, hand(0.3, 1.0)));
+        let renewed = seq;
+        let mut before = Vec::new();
+        drain_until(&client, &mut before, |s| {
+            s.iter().any(|s| s.input_seq == renewed)
+        });
         seq += 1;
         client.send(m(seq));
         std::thread::sleep(Duration::from_millis(5));

@@ -192,6 +192,16 @@ pub struct ShapingConfig {
     pub acceleration: f64,
     /// Per-joint acceleration limits, rad/s², overriding `acceleration` (empty: all equal).
     pub joint_acceleration: Vec<f64>,
+    /// Jerk limit of every joint, rad/s³ (default 5000: Franka's documented joint jerk limits
+    /// are 500 × its acceleration limits, 3750–10000 rad/s³, and 500 × 10 rad/s² is the limit of
+    /// its joint 3; KUKA publishes none for the iiwa). `inf` switches jerk limiting off.
+    pub jerk: f64,
+    /// Per-joint jerk limits, rad/s³, overriding `jerk` (empty: all equal).
+    pub joint_jerk: Vec<f64>,
+    /// Cut-off of a first-order low-pass on the clutched hands' poses against hand tremor, Hz
+    /// (default 0: off; physiological tremor is 8–12 Hz, so 2–4 Hz takes it out at the cost of
+    /// 40–80 ms of lag).
+    pub smoothing_hz: f64,
     /// Flange linear speed limit, m/s (default 0.25: ISO 10218-1's reduced speed for
     /// hand-guided and teach operation).
     pub cartesian_speed: f64,
@@ -205,6 +215,9 @@ impl Default for ShapingConfig {
             enabled: true,
             acceleration: 10.0,
             joint_acceleration: Vec::new(),
+            jerk: 5000.0,
+            joint_jerk: Vec::new(),
+            smoothing_hz: 0.0,
             cartesian_speed: 0.25,
             angular_speed_deg: 90.0,
         }
@@ -742,6 +755,35 @@ impl TeleopConfig {
             for a in &sh.joint_acceleration {
                 positive("shaping.joint_acceleration", *a)?;
             }
+        }
+        // A jerk limit may be `inf` (off), never zero, negative or NaN.
+        let jerk = |field: &'static str, v: f64| {
+            if v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::InvalidValue {
+                    field,
+                    reason: format!("{v} must be positive (inf: not limited)"),
+                })
+            }
+        };
+        jerk("shaping.jerk", sh.jerk)?;
+        if !sh.joint_jerk.is_empty() {
+            if sh.joint_jerk.len() != dof {
+                return Err(ConfigError::InvalidValue {
+                    field: "shaping.joint_jerk",
+                    reason: format!("needs {dof} values, got {}", sh.joint_jerk.len()),
+                });
+            }
+            for j in &sh.joint_jerk {
+                jerk("shaping.joint_jerk", *j)?;
+            }
+        }
+        if !(sh.smoothing_hz.is_finite() && sh.smoothing_hz >= 0.0) {
+            return Err(ConfigError::InvalidValue {
+                field: "shaping.smoothing_hz",
+                reason: format!("{} must be finite and ≥ 0 (0: off)", sh.smoothing_hz),
+            });
         }
         positive("resync.tolerance", self.resync.tolerance)?;
         positive(

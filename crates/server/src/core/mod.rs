@@ -71,6 +71,8 @@ pub struct Teleop {
     sync: SyncState,
     /// The switcher and its anchors (select).
     selection: Selection,
+    /// The hands' tremor filters (control).
+    smoothing: pipeline::control::Smoothing,
     /// Edge-triggered feedback (monitor).
     monitor: Monitor,
 }
@@ -97,6 +99,7 @@ impl Teleop {
             admission: Admission::default(),
             sync: SyncState::default(),
             selection: Selection::default(),
+            smoothing: Default::default(),
             monitor: Monitor::default(),
         })
     }
@@ -124,7 +127,14 @@ impl Teleop {
             setup,
         );
         sync::clutched(&mut self.sync, accepted.is_some());
-        control::run(&mut ctx, accepted, &self.selection, command, setup);
+        control::run(
+            &mut ctx,
+            accepted,
+            &self.selection,
+            &mut self.smoothing,
+            command,
+            setup,
+        );
         guard::approach(&mut ctx, command, setup);
         shape::run(&mut ctx, command, setup);
         guard::braking(&mut ctx, command, setup);

@@ -48,7 +48,8 @@ pub struct OperatorScript {
     pub stall_time: f64,
     /// Twist applied to the left hand during an adjustment, radians.
     pub twist: f64,
-    /// Length of one adjustment (group 1 turning), seconds.
+    /// Length of the first adjustment (group 1 turning), seconds; each further one lasts half
+    /// of it longer (3, 4.5, 6 … s by default), so alternating turns sweep wider.
     pub adjust_time: f64,
     /// Most adjustments before giving up.
     pub max_adjustments: usize,
@@ -203,7 +204,11 @@ pub fn run_trial(
                     result.null_space_drift = result.null_space_drift.max(d.norm());
                 }
                 let blocked = out.status.code == StatusCode::HaltJointLimit && t - since > 0.05;
-                if t - since >= script.adjust_time || blocked {
+                // Alternating turns of growing length sweep ever wider around the stalled pose
+                // (turns of one length would only visit the same two poses again and again).
+                let length =
+                    script.adjust_time * (1.0 + 0.5 * result.adjustments.saturating_sub(1) as f64);
+                if t - since >= length || blocked {
                     phase = Phase::Release { since: t };
                 }
             }

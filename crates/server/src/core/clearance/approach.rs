@@ -112,26 +112,40 @@ pub fn limit_approach(
     result
 }
 
-/// The last guard after command shaping: scales `dq` so that, to first order, no pair in `near`
-/// ends closer than its stop distance, unless it moves away. Returns whether it scaled.
+/// The last guard after command shaping: limits `dq` so that, to first order, no pair in `near`
+/// ends closer than its stop distance, unless it moves away — by taking out only the approaching
+/// component along each pair's gradient (`Project`, then scaling whatever is left) or by scaling
+/// the whole step (`Scale`). Returns whether it changed the step.
 pub fn hold_stop_distance(
     dq: &mut JointVector,
     near: &[Proximity],
     config: &ClearanceConfig,
+    policy: ApproachPolicy,
 ) -> bool {
+    let room = |p: &Proximity| (p.distance - config.thresholds(p.b).1).max(0.0);
+    let mut changed = false;
+    if policy == ApproachPolicy::Project {
+        for _ in 0..3 {
+            for p in near {
+                let g2 = p.gradient.norm_squared();
+                let rate = p.gradient.dot(dq);
+                if g2 > 1e-18 && rate < -room(p) {
+                    *dq += p.gradient * ((-room(p) - rate) / g2);
+                    changed = true;
+                }
+            }
+        }
+    }
     let mut factor: f64 = 1.0;
     for p in near {
-        let (_, stop) = config.thresholds(p.b);
         let rate = p.gradient.dot(dq);
-        let room = (p.distance - stop).max(0.0);
-        if rate < 0.0 && -rate > room {
-            factor = factor.min(room / -rate);
+        if rate < 0.0 && -rate > room(p) {
+            factor = factor.min(room(p) / -rate);
         }
     }
     if factor < 1.0 {
         *dq *= factor;
-        true
-    } else {
-        false
+        changed = true;
     }
+    changed
 }

@@ -7,22 +7,67 @@ use selfmotion_kinematics::JointVector;
 use super::select::Selection;
 use super::{Commanded, Setup, StepContext};
 use crate::core::clearance::avoidance_velocity;
+use crate::core::end_effector::Anchor;
 use crate::core::end_effector::{self, Arm, Posture};
 use crate::core::input::OperatorInput;
 use crate::core::null_space;
+use crate::core::shaping::HandFilter;
 use crate::core::switcher::Mode;
+
+/// The hands' tremor filters (`shaping.smoothing_hz`), restarted with every new anchor (a clutch).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Smoothing {
+    right: HandFilter,
+    left: HandFilter,
+    anchor: Option<Anchor>,
+}
+
+impl Smoothing {
+    /// The input with both hands low-passed at `hz` (unchanged when `hz` is 0), the filters
+    /// restarted when `anchor` is not the one they ran with.
+    fn apply(
+        &mut self,
+        mut input: OperatorInput,
+        anchor: &Anchor,
+        hz: f64,
+        dt: f64,
+    ) -> OperatorInput {
+        if hz <= 0.0 {
+            return input;
+        }
+        if self.anchor.as_ref() != Some(anchor) {
+            self.right.reset();
+            self.left.reset();
+            self.anchor = Some(*anchor);
+        }
+        // An untracked hand's pose is not validated (nor used): it restarts its filter.
+        for (filter, hand) in [
+            (&mut self.right, &mut input.right),
+            (&mut self.left, &mut input.left),
+        ] {
+            if hand.tracked {
+                *hand = filter.filter(hand, hz, dt);
+            } else {
+                filter.reset();
+            }
+        }
+        input
+    }
+}
 
 /// Runs the controller of `ctx.mode` from the command, when select handed over an input.
 pub fn run(
     ctx: &mut StepContext<'_>,
     input: Option<OperatorInput>,
     selection: &Selection,
+    smoothing: &mut Smoothing,
     command: &Commanded,
     setup: &Setup,
 ) {
     let (Some(inp), Some(anchor)) = (input, selection.anchor) else {
         return;
     };
+    let inp = smoothing.apply(inp, &anchor, setup.config.shaping.smoothing_hz, ctx.dt);
     let arm = Arm {
         chain: &setup.chain,
         kin: &command.kin,
@@ -146,7 +191,14 @@ mod tests {
         };
         let mut ctx = StepContext::new(None, &measured, 0.001);
         ctx.mode = Mode::EndEffector;
-        run(&mut ctx, Some(moved), &selection, &command, &setup);
+        run(
+            &mut ctx,
+            Some(moved),
+            &selection,
+            &mut Smoothing::default(),
+            &command,
+            &setup,
+        );
         assert_eq!(ctx.status.code, StatusCode::Ok);
         assert!(ctx.dq.norm() > 0.0);
         let target = ctx.target.unwrap().translation.vector;

@@ -34,11 +34,7 @@ pub fn approach(ctx: &mut StepContext<'_>, command: &Commanded, setup: &Setup) {
             setup.config.shaping.cartesian_speed,
         );
     }
-    let policy = if ctx.mode == Mode::EndEffector && cl.slide {
-        ApproachPolicy::Project
-    } else {
-        ApproachPolicy::Scale
-    };
+    let policy = policy(ctx, setup);
     let limit = limit_approach(&mut ctx.dq, command.report.near(), cl, policy);
     if let Some(pair) = limit.limited {
         let code = if limit.stopped {
@@ -50,11 +46,24 @@ pub fn approach(ctx: &mut StepContext<'_>, command: &Commanded, setup: &Setup) {
     }
 }
 
+/// How an approach is taken out: in end-effector control along the obstacle (`Project`) with
+/// `clearance.slide`, and always while in contact — inside an obstacle every way that does not go
+/// deeper is a way out (up, and sideways towards its faces), not only the shortest; in
+/// null-space control and in Hold the whole step scales (the flange must not move).
+fn policy(ctx: &StepContext<'_>, setup: &Setup) -> ApproachPolicy {
+    if ctx.mode == Mode::EndEffector && (setup.config.clearance.slide || ctx.contact) {
+        ApproachPolicy::Project
+    } else {
+        ApproachPolicy::Scale
+    }
+}
+
 /// After shaping: never past a stop distance, in any mode.
 pub fn braking(ctx: &mut StepContext<'_>, command: &Commanded, setup: &Setup) {
     let cl = &setup.config.clearance;
+    let policy = policy(ctx, setup);
     if guarding(setup, ctx.contact)
-        && hold_stop_distance(&mut ctx.dq, command.report.near(), cl)
+        && hold_stop_distance(&mut ctx.dq, command.report.near(), cl, policy)
         && ctx.clearance.is_none()
     {
         let pair = near_pair(&command.report, cl);

@@ -162,12 +162,14 @@ impl Setup {
         let clearance = Clearance::new(&chain, &config.clearance, obstacles)?;
         let sh = &config.shaping;
         let mut acceleration = JointVector::zeros();
+        let mut jerk = JointVector::zeros();
         for i in 0..chain.dof() {
             acceleration[i] = sh
                 .joint_acceleration
                 .get(i)
                 .copied()
                 .unwrap_or(sh.acceleration);
+            jerk[i] = sh.joint_jerk.get(i).copied().unwrap_or(sh.jerk);
         }
         let p = &config.posture;
         let posture = p.enabled.then(|| Posture {
@@ -181,6 +183,7 @@ impl Setup {
         });
         let shaping = ShapingLimits {
             acceleration,
+            jerk,
             cartesian_speed: sh.cartesian_speed,
             angular_speed: sh.angular_speed_deg.to_radians(),
         };

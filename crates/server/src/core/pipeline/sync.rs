@@ -238,6 +238,7 @@ fn converge(
                 .speed
                 .min(setup.chain.velocity_limits()[i]),
             setup.shaping.acceleration[i],
+            setup.shaping.jerk[i],
             dt,
         );
     }
@@ -248,18 +249,19 @@ fn converge(
 }
 
 /// One period's step of a transition that closes the gap `e` (rad) at no more than `speed`
-/// (rad/s), slowing down at 0.8 × `acceleration` (rad/s², per period as the shaper limits it)
-/// so it stops at the target instead of past it; never longer than the gap. Pure.
-pub fn transition_step(e: f64, speed: f64, acceleration: f64, dt: f64) -> f64 {
+/// (rad/s), braking at 0.8 × `acceleration` (rad/s²) within `jerk` (rad/s³, as the shaper limits
+/// them) so it stops at the target instead of past it, the last part exponentially
+/// ([`LANDING_GAIN`](crate::core::shaping::LANDING_GAIN)); never longer than the gap. Pure.
+pub fn transition_step(e: f64, speed: f64, acceleration: f64, jerk: f64, dt: f64) -> f64 {
     if dt.is_nan() || dt <= 0.0 || e == 0.0 {
         return 0.0;
     }
-    // The fastest speed from which steps slowing by a·dt each stop within |e|:
-    // v (v + a·dt) / (2a) = |e|, at a = 0.8 × the acceleration (the margin covers the last,
-    // partial step: at 0.9 it overshot by up to 0.6 µrad in a sweep of gaps, speeds and limits).
-    let a = 0.8 * acceleration;
-    let braking = a * dt * ((0.25 + 2.0 * e.abs() / (a * dt * dt)).sqrt() - 0.5);
-    let v = speed.min(braking).min(e.abs() / dt);
+    // The margin of 0.2 × the acceleration covers the shaper's lag behind the request.
+    let braking = crate::core::shaping::braking_speed(e.abs(), 0.8 * acceleration, jerk, dt);
+    let v = speed
+        .min(braking)
+        .min(crate::core::shaping::LANDING_GAIN * e.abs())
+        .min(e.abs() / dt);
     v.copysign(e) * dt
 }
 
@@ -540,7 +542,7 @@ mod tests {
         for &(gap, speed, accel) in &[(0.06, 0.25, 10.0), (-1.0, 0.25, 10.0), (1e-7, 0.25, 1.0)] {
             let (mut x, mut v, dt) = (0.0f64, 0.0f64, 0.001);
             for _ in 0..20_000 {
-                let step = transition_step(gap - x, speed, accel, dt);
+                let step = transition_step(gap - x, speed, accel, f64::INFINITY, dt);
                 assert!(step.abs() <= speed * dt + 1e-15);
                 assert!(step.abs() <= (gap - x).abs() + 1e-15, "longer than the gap");
                 let wanted = step / dt;
@@ -552,7 +554,7 @@ mod tests {
             }
             assert!((x - gap).abs() < 1e-9, "{x} vs {gap}");
         }
-        assert_eq!(transition_step(0.1, 0.25, 10.0, 0.0), 0.0);
+        assert_eq!(transition_step(0.1, 0.25, 10.0, 5000.0, 0.0), 0.0);
     }
 
     #[test]
