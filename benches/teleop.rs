@@ -104,7 +104,8 @@ fn step(c: &mut Criterion) {
 
 /// One cycle of `teleop` per call, on an ideal plant (the robot follows the command, so no cycle
 /// re-syncs): the right hand moving slowly so every cycle does real work, the left hand twisted
-/// (group 1 selected), each clutched by its trigger value; reset every 2 s, well inside the limits.
+/// (group 1 selected), each clutched by its trigger value (after two released cycles: the clutch
+/// needs a press edge); reset every 2 s, well inside the limits.
 fn cycling(
     mut teleop: Teleop,
     right_trigger: f64,
@@ -121,13 +122,20 @@ fn cycling(
             measured = MeasuredState::at_rest(&Q0);
         }
         let s = (seq % 2000) as f64 * 1e-4;
+        // Released for the first cycles after a reset: the clutch engages on a press edge.
+        let pressed = seq % 2000 >= 3;
+        let (right_trigger, left_trigger) = if pressed {
+            (right_trigger, left_trigger)
+        } else {
+            (0.0, 0.0)
+        };
         let input = OperatorInput {
             seq,
             timestamp: 0.0,
             right: Hand::at([0.3 + s, -0.1, 1.0], level, right_trigger),
             left: Hand::at(
                 [0.0, 0.3, 1.0],
-                if seq % 2000 < 2 {
+                if seq % 2000 < 5 {
                     level
                 } else {
                     [twist.i, twist.j, twist.k, twist.w]

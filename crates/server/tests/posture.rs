@@ -118,11 +118,6 @@ fn jerk_limiting_keeps_the_first_lap_tracking_error_within_a_millimetre_of_unlim
             limited.first_lap_error * 1e3,
             unlimited.first_lap_error * 1e3
         );
-        eprintln!(
-            "from {q0:?}: first-lap error {:.4} mm jerk-limited, {:.4} mm without",
-            limited.first_lap_error * 1e3,
-            unlimited.first_lap_error * 1e3
-        );
     }
 }
 
