@@ -195,28 +195,22 @@ fn would_a_franka_accept_it() {
     config.shaping.joint_acceleration = FRANKA_ACCELERATION.to_vec();
     config.shaping.joint_jerk = FRANKA_JERK.to_vec();
     let [v, a, j] = derivatives(&abrupt_operator(config));
-    for i in 0..7 {
-        assert!(
-            v[i] <= FRANKA_VELOCITY[i],
-            "A{}: {} > {} rad/s",
-            i + 1,
-            v[i],
-            FRANKA_VELOCITY[i]
-        );
-        assert!(
-            a[i] <= FRANKA_ACCELERATION[i] * (1.0 + 1e-6),
-            "A{}: {} > {} rad/s²",
-            i + 1,
-            a[i],
-            FRANKA_ACCELERATION[i]
-        );
-        assert!(
-            j[i] <= FRANKA_JERK[i] * (1.0 + 1e-6),
-            "A{}: {} > {} rad/s³",
-            i + 1,
-            j[i],
-            FRANKA_JERK[i]
-        );
+    let table = [
+        // (unit, measured, limit, rounding allowed relative to the limit)
+        ("rad/s", v, FRANKA_VELOCITY, 0.0),
+        ("rad/s²", a, FRANKA_ACCELERATION, 1e-6),
+        ("rad/s³", j, FRANKA_JERK, 1e-6),
+    ];
+    for (unit, worst, limit, rounding) in table {
+        for i in 0..7 {
+            assert!(
+                worst[i] <= limit[i] * (1.0 + rounding),
+                "A{}: {} > {} {unit}",
+                i + 1,
+                worst[i],
+                limit[i]
+            );
+        }
     }
 }
 

@@ -745,17 +745,27 @@ impl TeleopConfig {
         positive("shaping.acceleration", sh.acceleration)?;
         positive("shaping.cartesian_speed", sh.cartesian_speed)?;
         positive("shaping.angular_speed_deg", sh.angular_speed_deg)?;
-        if !sh.joint_acceleration.is_empty() {
-            if sh.joint_acceleration.len() != dof {
+        // A per-joint list is empty (the single value applies) or has one value per joint.
+        fn per_joint(
+            field: &'static str,
+            values: &[f64],
+            dof: usize,
+            check: impl Fn(&'static str, f64) -> Result<(), ConfigError>,
+        ) -> Result<(), ConfigError> {
+            if !values.is_empty() && values.len() != dof {
                 return Err(ConfigError::InvalidValue {
-                    field: "shaping.joint_acceleration",
-                    reason: format!("needs {dof} values, got {}", sh.joint_acceleration.len()),
+                    field,
+                    reason: format!("needs {dof} values, got {}", values.len()),
                 });
             }
-            for a in &sh.joint_acceleration {
-                positive("shaping.joint_acceleration", *a)?;
-            }
+            values.iter().try_for_each(|v| check(field, *v))
         }
+        per_joint(
+            "shaping.joint_acceleration",
+            &sh.joint_acceleration,
+            dof,
+            positive,
+        )?;
         // A jerk limit may be `inf` (off), never zero, negative or NaN.
         let jerk = |field: &'static str, v: f64| {
             if v > 0.0 {
@@ -768,17 +778,7 @@ impl TeleopConfig {
             }
         };
         jerk("shaping.jerk", sh.jerk)?;
-        if !sh.joint_jerk.is_empty() {
-            if sh.joint_jerk.len() != dof {
-                return Err(ConfigError::InvalidValue {
-                    field: "shaping.joint_jerk",
-                    reason: format!("needs {dof} values, got {}", sh.joint_jerk.len()),
-                });
-            }
-            for j in &sh.joint_jerk {
-                jerk("shaping.joint_jerk", *j)?;
-            }
-        }
+        per_joint("shaping.joint_jerk", &sh.joint_jerk, dof, jerk)?;
         if !(sh.smoothing_hz.is_finite() && sh.smoothing_hz >= 0.0) {
             return Err(ConfigError::InvalidValue {
                 field: "shaping.smoothing_hz",
