@@ -17,6 +17,8 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 struct Pair {
     serve: Child,
     sim: Child,
+    /// The simulated controller's own port (it sends from there, as a cabinet does).
+    sim_port: u16,
     config: ServerConfig,
     dir: std::path::PathBuf,
     path: std::path::PathBuf,
@@ -38,6 +40,7 @@ impl Pair {
         let dir = std::env::temp_dir().join(&prefix);
         std::fs::create_dir_all(&dir).unwrap();
         let port = free_udp_port();
+        let sim_port = free_udp_port();
         let text = format!(
             "backend = \"fri\"\n[loop]\nrealtime_priority = 0\nlock_memory = false\noverrun_budget_us = 20000.0\n\
              [fri]\nbind = \"127.0.0.1:{port}\"\nrobot_address = \"127.0.0.1\"\n\
@@ -55,7 +58,7 @@ impl Pair {
             .spawn()
             .unwrap();
         let sim = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
-            .args(["fri-sim", "--config"])
+            .args(["fri-sim", "--port", &sim_port.to_string(), "--config"])
             .arg(&path)
             .args(sim_args)
             .stdout(Stdio::piped())
@@ -65,6 +68,7 @@ impl Pair {
         Pair {
             serve,
             sim,
+            sim_port,
             config: ServerConfig::from_toml(&text).unwrap(),
             dir,
             path,
@@ -87,7 +91,7 @@ impl Pair {
         let _ = self.sim.kill();
         let _ = self.sim.wait();
         self.sim = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
-            .args(["fri-sim", "--config"])
+            .args(["fri-sim", "--port", &self.sim_port.to_string(), "--config"])
             .arg(&self.path)
             .args(sim_args)
             .stdout(Stdio::piped())

@@ -279,6 +279,7 @@ fn the_fri_backend_answers_and_reads_a_session_without_allocating() {
             robot: Some("127.0.0.1".parse().unwrap()),
             framing: Some(Framing::Framed),
             receive_timeout: 0.5,
+            silent_period: 0.001,
         },
         MeasuredState::at_rest(&[0.0; 7]),
     )

@@ -59,8 +59,8 @@ fn each_session_state_gets_its_reply() {
     assert_eq!(sent_joints(&out).unwrap(), command.as_slice()[..7].to_vec());
     assert_eq!(out.header.reflected_sequence_counter, 5);
     assert_eq!(
-        out.header.sequence_counter, 4,
-        "one per reply sent (none in IDLE)"
+        out.header.sequence_counter, 3,
+        "0 for the first reply, one more per reply sent (none in IDLE)"
     );
 }
 
@@ -160,5 +160,151 @@ fn commanding_needs_good_quality_no_safety_stop_and_active_drives() {
         1,
     );
     empty.monitor_data = None;
-    assert_eq!(s.observe(&empty), Err(FriFault::MissingJoints));
+    let o = s.observe(&empty).unwrap();
+    assert_eq!(o.q, None);
+    assert_eq!(o.commandable(), Err(FriFault::MissingJoints));
+}
+
+fn with_safety(mut m: FriMonitoringMessage, stop: bool) -> FriMonitoringMessage {
+    if stop {
+        m.robot_info.as_mut().unwrap().safety_state = Some(SafetyState::SafetyStopLevel1 as i32);
+    }
+    m
+}
+
+#[test]
+fn the_first_reply_carries_counter_0_and_the_counter_goes_on_across_sessions() {
+    use FriSessionState::*;
+    let good = FriConnectionQuality::Good;
+    let mut s = Session::new();
+    let mut out = FriCommandMessage::default();
+    let mut sent = Vec::new();
+    for (seq, state) in [
+        (5, MonitoringWait),
+        (6, MonitoringReady),
+        (7, Idle),
+        (0, MonitoringWait),
+    ] {
+        let o = s.observe(&message(seq, state, good, 1)).unwrap();
+        if s.reply(&o, None, &mut out) {
+            sent.push((
+                out.header.sequence_counter,
+                out.header.reflected_sequence_counter,
+            ));
+        }
+    }
+    assert_eq!(
+        sent,
+        vec![(0, 5), (1, 6), (2, 0)],
+        "no reply in IDLE, never reset"
+    );
+    assert_eq!(s.sequence(), 3);
+}
+
+#[test]
+fn a_message_without_joints_is_answered_with_the_header() {
+    let mut s = Session::new();
+    let mut out = FriCommandMessage::default();
+    for (seq, state) in [
+        (1, FriSessionState::MonitoringWait),
+        (2, FriSessionState::MonitoringReady),
+    ] {
+        let mut m = message(seq, state, FriConnectionQuality::Excellent, 1);
+        m.monitor_data = None;
+        let o = s.observe(&m).unwrap();
+        assert!(s.reply(&o, None, &mut out), "answered as the SDK does");
+        assert_eq!(out.command_data, None);
+        assert_eq!(out.header.reflected_sequence_counter, seq);
+    }
+}
+
+#[test]
+fn a_restarted_controller_whose_counter_begins_again_is_a_new_stream() {
+    use FriSessionState::*;
+    let good = FriConnectionQuality::Good;
+    let mut s = Session::new();
+    for seq in 0..6476 {
+        s.observe(&message(seq, CommandingActive, good, 1)).unwrap();
+    }
+    assert_eq!(s.streams(), 1);
+    // The new session's counter starts at 0, in monitoring: answered at once.
+    let o = s.observe(&message(0, MonitoringWait, good, 1)).unwrap();
+    assert!(o.new_stream);
+    assert_eq!(s.streams(), 2);
+    assert_eq!(s.lost(), 0, "a new stream is no loss");
+    s.observe(&message(1, MonitoringWait, good, 1)).unwrap();
+    // Within the stream a duplicate or a reordered message stays stale.
+    assert_eq!(
+        s.observe(&message(1, MonitoringWait, good, 1)),
+        Err(FriFault::Stale)
+    );
+    for seq in 2..200 {
+        s.observe(&message(seq, MonitoringReady, good, 1)).unwrap();
+    }
+    let window = selfmotion_server::robot::fri::session::REORDER_WINDOW;
+    assert_eq!(
+        s.observe(&message(199 - window, MonitoringReady, good, 1)),
+        Err(FriFault::Stale),
+        "reordered within the window"
+    );
+    // An old datagram that claims commanding is never a new session (sessions start monitoring).
+    s.observe(&message(5000, CommandingActive, good, 1))
+        .unwrap();
+    assert_eq!(
+        s.observe(&message(10, CommandingActive, good, 1)),
+        Err(FriFault::Stale)
+    );
+    assert_eq!(s.streams(), 2);
+}
+
+#[test]
+fn idle_or_a_silence_ends_the_stream_so_any_counter_starts_the_next() {
+    use FriSessionState::*;
+    let good = FriConnectionQuality::Good;
+    let mut s = Session::new();
+    s.observe(&message(40, MonitoringReady, good, 1)).unwrap();
+    s.observe(&message(41, Idle, good, 1)).unwrap();
+    let o = s.observe(&message(41, MonitoringWait, good, 1)).unwrap();
+    assert!(
+        o.new_stream,
+        "after IDLE even the same counter is a new session's"
+    );
+    s.observe(&message(42, MonitoringReady, good, 1)).unwrap();
+    s.end_stream();
+    let o = s.observe(&message(3, MonitoringWait, good, 1)).unwrap();
+    assert!(o.new_stream, "after a silence");
+    assert_eq!(s.streams(), 3);
+}
+
+#[test]
+fn under_a_safety_stop_in_commanding_the_reply_holds_the_last_command_not_the_ipo() {
+    use FriSessionState::*;
+    let good = FriConnectionQuality::Excellent;
+    let mut s = Session::new();
+    let mut out = FriCommandMessage::default();
+    let command = joint_vector(&[0.3, 0.2, 0.3, -1.0, 0.0, 0.8, 0.0]);
+    let o = s.observe(&message(1, CommandingWait, good, 1)).unwrap();
+    s.reply(&o, None, &mut out);
+    assert_eq!(sent_joints(&out).unwrap(), IPO.to_vec());
+    let o = s.observe(&message(2, CommandingActive, good, 1)).unwrap();
+    s.reply(&o, Some(&command), &mut out);
+    assert_eq!(sent_joints(&out).unwrap(), command.as_slice()[..7].to_vec());
+    // A safety stop: the IPO (the positionHold pose) lies 0.19 rad from the command.
+    for seq in 3..6 {
+        let o = s
+            .observe(&with_safety(message(seq, CommandingActive, good, 1), true))
+            .unwrap();
+        assert!(o.commandable().is_err());
+        assert!(s.reply(&o, Some(&command), &mut out));
+        assert_eq!(
+            sent_joints(&out).unwrap(),
+            command.as_slice()[..7].to_vec(),
+            "the hold is the last command sent"
+        );
+    }
+    assert_eq!(s.last_sent(), Some(command));
+    // Back in monitoring nothing is held; the next overlay echoes IPO again.
+    let o = s.observe(&message(6, MonitoringReady, good, 1)).unwrap();
+    s.reply(&o, None, &mut out);
+    assert_eq!((out.command_data.clone(), s.last_sent()), (None, None));
 }

@@ -44,7 +44,7 @@ enum Robot {
 }
 
 impl Cell {
-    fn start(tag: &str, robot: Robot, extra: &str, sim_backend: &str) -> Cell {
+    fn start(tag: &str, kind: Robot, extra: &str, sim_backend: &str) -> Cell {
         let guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
         let prefix = format!("selfmotion-boundary-{}-{tag}", std::process::id());
         let dir = std::env::temp_dir().join(&prefix);
@@ -54,7 +54,7 @@ impl Cell {
             .local_addr()
             .unwrap()
             .port();
-        let backend = match robot {
+        let backend = match kind {
             Robot::Fri => "fri",
             Robot::External => "external",
         };
@@ -69,13 +69,24 @@ impl Cell {
         let path = dir.join("config.toml");
         std::fs::write(&path, &text).unwrap();
         let serve = spawn_serve(&path);
-        let sub = match robot {
+        let sub = match kind {
             Robot::Fri => "fri-sim",
             Robot::External => "robot-sim",
         };
-        let robot = Command::new(env!("CARGO_BIN_EXE_selfmotion"))
+        let mut robot = Command::new(env!("CARGO_BIN_EXE_selfmotion"));
+        robot
             .args([sub, "--backend", sim_backend, "--config"])
-            .arg(&path)
+            .arg(&path);
+        if let Robot::Fri = kind {
+            // The simulated controller's own port, free (it sends from there, as a cabinet does).
+            let own = std::net::UdpSocket::bind("127.0.0.1:0")
+                .unwrap()
+                .local_addr()
+                .unwrap()
+                .port();
+            robot.args(["--port", &own.to_string()]);
+        }
+        let robot = robot
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()

@@ -56,6 +56,7 @@ pub fn fri_backend(
             FriVersion::V2_7 => Some(Framing::Framed),
         },
         receive_timeout: f.receive_timeout,
+        silent_period: 1.0 / config.loop_.rate_hz,
     };
     FriBackend::bind(link, crate::core::MeasuredState::at_rest(q0))
 }

@@ -1,17 +1,23 @@
 //! `selfmotion fri-sim`: a simulated KUKA controller — the robot side of FRI over UDP, for
 //! rehearsing `serve --backend fri` before the robot, and for the tests.
 //!
-//! Every send period it sends a monitoring message to the client and reads the client's replies.
-//! It runs the controller's session state machine (IDLE → MONITORING_WAIT → MONITORING_READY →
-//! COMMANDING_WAIT → COMMANDING_ACTIVE) and judges connection quality from the replies with the
+//! Every send period it sends a monitoring message to the client, from its own port (30200 by
+//! default, as a cabinet does: an SDK client given the robot's host `connect()`s to that port),
+//! and reads the client's replies. It runs the robot application's session state machine — the
+//! session opens in MONITORING_WAIT, then MONITORING_READY → COMMANDING_WAIT →
+//! COMMANDING_ACTIVE, and IDLE only when the app closes the session (`close_after`) — and judges connection quality from the replies with the
 //! model of the facts file (§4: the share r of the last 100 expected replies that arrived before
 //! the next send — EXCELLENT r ≥ 0.99 and mean round trip ≤ T/2, GOOD r ≥ 0.95, FAIR r ≥ 0.8,
 //! else POOR; this model is ours, KUKA's thresholds are unknown). Below GOOD, READY falls back to
 //! WAIT and an overlay motion aborts to READY. In COMMANDING_WAIT it waits for an exact echo of
-//! its interpolator setpoint. In COMMANDING_ACTIVE it applies the client's joint positions to a
-//! kinematic or rapier arm — after its own checks, as a cabinet does: a step beyond the velocity
-//! limits, a target outside the limits or a non-finite value aborts the motion (the command is
-//! not applied). Packet loss, latency and jitter can be injected; an E-stop window can be
+//! its interpolator setpoint. The overlay runs on a `positionHold`: the interpolator setpoint
+//! (IPO) stays at the hold pose while commanding, so a client may command IPO + offset (the
+//! SDK's examples do). In COMMANDING_ACTIVE it applies the client's joint positions to a
+//! kinematic or rapier arm — after its own checks against the previous applied command, as a
+//! cabinet does: a step beyond the velocity limits, a target outside the limits or a non-finite
+//! value aborts the motion (the command is not applied; the arm holds the last applied one,
+//! which is the next overlay's hold pose). In FRI 1.x framing the monitoring message carries
+//! the last commanded joints (`commanded_joint_position`), as a 1.x cabinet does. Packet loss, latency and jitter can be injected; an E-stop window can be
 //! scheduled.
 
 use std::net::{SocketAddr, UdpSocket};
@@ -36,7 +42,8 @@ use crate::robot::fri::{Framing, MONITORING_ID, decode_command, encode_monitorin
 pub struct FriSimOptions {
     /// The client's address (where `serve --backend fri` listens).
     pub client: SocketAddr,
-    /// The controller's own address (default 127.0.0.1:0, any free port).
+    /// The controller's own address, which it sends from (the command line's default
+    /// 127.0.0.1:30200).
     pub bind: SocketAddr,
     /// Send period, ms (1–10).
     pub period_ms: u32,
@@ -57,6 +64,8 @@ pub struct FriSimOptions {
     pub estop_at: Option<f64>,
     /// How long the E-stop lasts, s.
     pub estop_for: f64,
+    /// The robot app closes the FRI session (IDLE) this long after the start, s.
+    pub close_after: Option<f64>,
     /// Stop after this long (default: until SIGINT/SIGTERM).
     pub duration: Option<Duration>,
     /// Random seed for loss and jitter.
@@ -89,6 +98,9 @@ pub struct FriSimSummary {
     pub rejected: u64,
     /// Times the session entered COMMANDING_ACTIVE.
     pub activations: u64,
+    /// The counter of the first monitoring message the client answered (the counter starts at
+    /// 0), if it answered any.
+    pub first_answered: Option<u32>,
     /// The session state at the end.
     pub final_state: String,
 }
@@ -97,28 +109,15 @@ impl std::fmt::Display for FriSimSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "fri-sim: sent {} monitoring messages, {} replies in time, {} commands rejected, {} activations, final state {}",
-            self.sent, self.replies, self.rejected, self.activations, self.final_state
+            "fri-sim: sent {} monitoring messages, {} replies in time, {} commands rejected, {} activations, first answered {}, final state {}",
+            self.sent,
+            self.replies,
+            self.rejected,
+            self.activations,
+            self.first_answered
+                .map_or_else(|| "none".to_owned(), |s| format!("#{s}")),
+            self.final_state
         )
-    }
-}
-
-/// Sleeps until `socket` has a datagram or `timeout` passes (ppoll: nanosecond timeouts, where
-/// socket timeouts tick in jiffies).
-fn wait_readable(socket: &UdpSocket, timeout: Duration) {
-    use std::os::fd::AsRawFd;
-    let mut fd = libc::pollfd {
-        fd: socket.as_raw_fd(),
-        events: libc::POLLIN,
-        revents: 0,
-    };
-    let ts = libc::timespec {
-        tv_sec: timeout.as_secs() as libc::time_t,
-        tv_nsec: timeout.subsec_nanos() as libc::c_long,
-    };
-    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
-    unsafe {
-        libc::ppoll(&mut fd, 1, &ts, std::ptr::null());
     }
 }
 
@@ -167,6 +166,14 @@ pub fn fri_sim(
             "late-after must be a positive time".into(),
         ));
     }
+    if options
+        .close_after
+        .is_some_and(|t| !(t.is_finite() && t >= 0.0))
+    {
+        return Err(FriSimError::Invalid(
+            "close-after must be a non-negative time".into(),
+        ));
+    }
     if !(options.latency_ms >= 0.0 && options.jitter_ms >= 0.0) {
         return Err(FriSimError::Invalid(
             "latency and jitter must be non-negative".into(),
@@ -195,7 +202,12 @@ pub fn fri_sim(
         .simulation
         .reading_offset(7)
         .map_err(|e| FriSimError::Invalid(e.to_string()))?;
-    let socket = UdpSocket::bind(options.bind)?;
+    let socket = UdpSocket::bind(options.bind).map_err(|e| {
+        FriSimError::Invalid(format!(
+            "cannot bind {} (the controller's own port; another process may use it — pick one with --port): {e}",
+            options.bind
+        ))
+    })?;
     // Non-blocking, waited on with ppoll: socket timeouts tick in jiffies (4 ms on many
     // kernels), far coarser than a period.
     socket.set_nonblocking(true)?;
@@ -204,14 +216,19 @@ pub fn fri_sim(
     let check = super::build::ControllerCheck::of(&chain);
 
     let mut summary = FriSimSummary::default();
-    let mut state = FriSessionState::Idle;
+    // A robot app's session is open (MONITORING_WAIT) before the client's first reply matters.
+    let mut state = FriSessionState::MonitoringWait;
     let mut since_state = 0.0f64;
-    let mut seq = 0u32;
+    // The counter of the message being sent: the first is 0.
+    let mut seq = u32::MAX;
     let mut last_client_seq = 0u32;
     // Sent messages waiting for their reply: (sequence, sent at).
     let mut outstanding: Vec<(u32, Instant)> = Vec::with_capacity(16);
     let mut window: Vec<(bool, f64)> = Vec::with_capacity(100);
+    // The interpolator setpoint: the hold pose of the overlay's positionHold (it stays there
+    // while commanding), and the joints the arm is commanded to (the client's, while commanding).
     let mut ipo: JointVector = arm.state().q;
+    let mut setpoint: JointVector = ipo;
     let mut rx = [0u8; 2048];
     let mut tx = [0u8; 2048];
     let mut command = FriCommandMessage::default();
@@ -255,8 +272,9 @@ pub fn fri_sim(
         // The controller's session state machine.
         since_state += period;
         let before = state;
+        let closed = options.close_after.is_some_and(|at| t >= at);
         state = match state {
-            FriSessionState::Idle if t >= 0.05 => FriSessionState::MonitoringWait,
+            _ if closed => FriSessionState::Idle,
             FriSessionState::MonitoringWait if good => FriSessionState::MonitoringReady,
             FriSessionState::MonitoringReady if !good => FriSessionState::MonitoringWait,
             FriSessionState::MonitoringReady if since_state >= 0.1 && !estop => {
@@ -281,7 +299,7 @@ pub fn fri_sim(
         // In ACTIVE: the client's command, after the controller's own checks.
         if state == FriSessionState::CommandingActive {
             if let Some(c) = latest_command.take() {
-                if check.refuses(&ipo, &c, period * f64::from(since_applied)) {
+                if check.refuses(&setpoint, &c, period * f64::from(since_applied)) {
                     summary.rejected += 1;
                     eprintln!(
                         "fri-sim: t={t:.3}s command rejected (a step beyond the velocity limits, a joint outside its limits or not a number): motion aborted"
@@ -289,19 +307,25 @@ pub fn fri_sim(
                     state = FriSessionState::MonitoringReady;
                     since_state = 0.0;
                 } else {
-                    ipo = c;
+                    setpoint = c;
                     since_applied = 0;
                 }
             }
             since_applied = since_applied.saturating_add(1);
         } else if estop {
             // Stopped by the safety controller: the setpoint is wherever the arm came to rest.
-            ipo = arm.state().q;
+            setpoint = arm.state().q;
         }
-        // Otherwise, outside commanding, the controller holds its setpoint (a compliant arm
-        // yields around it; the setpoint does not follow the sag).
+        if state != FriSessionState::CommandingActive {
+            // The overlay ended (or never ran): the robot holds where it was commanded, which
+            // is the next overlay's hold pose.
+            ipo = setpoint;
+            since_applied = 1;
+        }
+        // Outside commanding the controller holds its setpoint (a compliant arm yields around
+        // it; the setpoint does not follow the sag).
         if !estop {
-            arm.command(&ipo)?;
+            arm.command(&setpoint)?;
         }
         let measured = arm.advance(period)?;
 
@@ -344,6 +368,10 @@ pub fn fri_sim(
                 }),
                 external_torque: Some(JointValues {
                     value: vec![0.0; 7],
+                }),
+                // 1.x cabinets report the last commanded joints (2.x dropped the field).
+                commanded_joint_position: (options.framing == Framing::Bare).then(|| JointValues {
+                    value: setpoint.as_slice()[..7].to_vec(),
                 }),
                 timestamp: Some(TimeStamp {
                     sec: stamp.as_secs() as u32,
@@ -406,7 +434,7 @@ pub fn fri_sim(
                             | std::io::ErrorKind::Interrupted
                     ) =>
                 {
-                    wait_readable(&socket, next - now);
+                    crate::robot::fri::backend::wait_readable(&socket, next - now);
                     continue;
                 }
                 Err(e) => return Err(e.into()),
@@ -425,6 +453,7 @@ pub fn fri_sim(
                 continue;
             };
             let (_, sent_at) = outstanding.swap_remove(i);
+            summary.first_answered.get_or_insert(answered);
             let rtt = arrived.saturating_duration_since(sent_at).as_secs_f64();
             // By default (late-after = the period) only the reply to the latest message can be
             // on time; a longer late-after also accepts one that arrives after the next send.

@@ -20,6 +20,15 @@ pub struct Args {
     /// The client's address (default: `[fri] bind` of the configuration, on 127.0.0.1).
     #[arg(long)]
     client: Option<std::net::SocketAddr>,
+    /// The controller's own port, which it sends from (a cabinet sends from the robot app's
+    /// port; an SDK client given the robot's host expects that port). Give another one when
+    /// the client listens on 30200 of the same address.
+    #[arg(long, default_value_t = 30200)]
+    port: u16,
+    /// The controller's own address (on one machine, e.g. 127.0.0.2 beside a client on
+    /// 127.0.0.1, both may use port 30200).
+    #[arg(long, default_value = "127.0.0.1")]
+    host: std::net::IpAddr,
     /// The simulated arm: kinematic (default) or rapier.
     #[arg(long, value_parser = backend)]
     backend: Option<BackendKind>,
@@ -53,6 +62,10 @@ pub struct Args {
     /// How long the E-stop lasts, s.
     #[arg(long, default_value_t = 1.0)]
     estop_for: f64,
+    /// The robot app closes the FRI session (IDLE) at this time, s; the simulator goes on
+    /// sending IDLE until it stops.
+    #[arg(long)]
+    close_after: Option<f64>,
     /// Random seed for loss and jitter.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -81,7 +94,7 @@ pub fn run(args: Args) -> Result<(), String> {
     };
     let options = FriSimOptions {
         client,
-        bind: std::net::SocketAddr::from(([127, 0, 0, 1], 0)),
+        bind: std::net::SocketAddr::new(args.host, args.port),
         period_ms: args.period_ms,
         framing,
         loss: args.loss,
@@ -91,12 +104,13 @@ pub fn run(args: Args) -> Result<(), String> {
         late_after_ms: args.late_after_ms,
         estop_at: args.estop_at,
         estop_for: args.estop_for,
+        close_after: args.close_after,
         duration: duration(args.duration)?,
         seed: args.seed,
     };
     println!(
-        "fri-sim: {} arm, {} ms, {:?} framing, sending to {client}",
-        c.backend, args.period_ms, framing
+        "fri-sim: {} arm, {} ms, {:?} framing, sending from {} to {client}",
+        c.backend, args.period_ms, framing, options.bind
     );
     let summary = fri_sim(&c, &options).map_err(|e| e.to_string())?;
     println!("{summary}");

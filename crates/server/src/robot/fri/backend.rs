@@ -1,15 +1,22 @@
 //! [`FriBackend`]: the robot behind a KUKA FRI session, over UDP. The robot clocks the loop:
 //! [`Backend::advance`] answers the last monitoring message with the command and then waits for
-//! the next one (up to the receive timeout), so one control cycle runs per datagram.
+//! the next valid one, so one control cycle runs per monitoring message.
+//!
+//! The receive timeout runs from the last *valid* message: datagrams that are filtered (another
+//! sender), in another framing, corrupt, of another identifier or stale never count as the robot
+//! being alive. When the timeout passes, `advance` fails with a [`FriFault`] that names what
+//! arrived (or [`FriFault::Silent`]), the stream ends (the next message may start a new session's
+//! counter), and from then on every call waits at most one loop period, so the cycle keeps
+//! publishing its held state at the loop's rate while the robot is silent or unintelligible.
 
 use std::net::{IpAddr, SocketAddr, UdpSocket};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use selfmotion_kinematics::JointVector;
 
-use super::codec::{Framing, decode_monitoring, detect_framing, encode_command, joints};
+use super::codec::{CodecError, Framing, decode_monitoring, detect_framing, encode_command};
 use super::proto::{FriCommandMessage, FriMonitoringMessage, FriSessionState};
-use super::session::{FRI_JOINTS, FriFault, Observation, Session};
+use super::session::{Corruption, FRI_JOINTS, FriFault, Observation, Session};
 use crate::core::MeasuredState;
 use crate::robot::{Backend, BackendError, check_command};
 
@@ -22,8 +29,42 @@ pub struct FriLink {
     pub robot: Option<IpAddr>,
     /// The framing, or `None` to take it from the first valid datagram.
     pub framing: Option<Framing>,
-    /// No monitoring message for this long is a fault, s.
+    /// No valid monitoring message for this long is a fault, s.
     pub receive_timeout: f64,
+    /// Once the robot has timed out, a cycle runs (holding, with the fault) at least every this
+    /// many seconds: the loop's period.
+    pub silent_period: f64,
+}
+
+/// Sleeps until `socket` has a datagram or `timeout` passes (ppoll: nanosecond timeouts, where
+/// socket timeouts tick in jiffies, 4 ms on many kernels).
+pub(crate) fn wait_readable(socket: &UdpSocket, timeout: Duration) {
+    use std::os::fd::AsRawFd;
+    let mut fd = libc::pollfd {
+        fd: socket.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+    unsafe {
+        libc::ppoll(&mut fd, 1, &ts, std::ptr::null());
+    }
+}
+
+/// The fault a datagram that did not decode as `framing` stands for.
+fn corruption(e: &CodecError) -> FriFault {
+    match *e {
+        CodecError::TooShort(_) => FriFault::Corrupt(Corruption::Truncated),
+        CodecError::TooLong(_) => FriFault::Corrupt(Corruption::TooLong),
+        CodecError::LengthMismatch { .. } => FriFault::Corrupt(Corruption::Length),
+        CodecError::CrcMismatch { .. } => FriFault::Corrupt(Corruption::Crc),
+        CodecError::WrongIdentifier { got, .. } => FriFault::Identifier(got),
+        _ => FriFault::Corrupt(Corruption::Undecodable),
+    }
 }
 
 /// The FRI robot.
@@ -40,15 +81,16 @@ pub struct FriBackend {
     last: Option<Observation>,
     state: MeasuredState,
     command: JointVector,
-    /// Whether a state has been read (the velocity estimate needs two).
+    /// Whether a state of this stream has been read (the velocity estimate needs two).
     started: bool,
-    /// When the last monitoring message arrived, and the latency of the last reply (arrival →
-    /// sent), s.
-    arrived: Option<std::time::Instant>,
+    /// When the last valid monitoring message arrived (the socket's binding before the first),
+    /// and the latency of the last reply (arrival → sent), s.
+    arrived: Instant,
     reply_latency: Option<f64>,
-    /// The joint positions last sent while commanding (the controller's setpoint since), reset
-    /// when the session leaves COMMANDING_ACTIVE.
-    sent: Option<JointVector>,
+    /// The receive timeout has passed since the last valid message.
+    timed_out: bool,
+    /// The last unusable datagram since the last valid message: why, and when.
+    rejected: Option<(FriFault, Instant)>,
 }
 
 impl std::fmt::Debug for FriBackend {
@@ -64,12 +106,17 @@ impl std::fmt::Debug for FriBackend {
 impl FriBackend {
     /// Binds the client's socket; `initial` is the state reported until the robot speaks.
     pub fn bind(link: FriLink, initial: MeasuredState) -> Result<Self, BackendError> {
+        let positive = |t: f64| t.is_finite() && t > 0.0;
+        if !positive(link.receive_timeout) || !positive(link.silent_period) {
+            return Err(BackendError::Model(
+                "the FRI receive timeout and silent period must be positive".into(),
+            ));
+        }
         let socket = UdpSocket::bind(link.bind)
             .map_err(|e| BackendError::Model(format!("cannot bind {}: {e}", link.bind)))?;
+        // Non-blocking, waited on with ppoll until the cycle's deadline.
         socket
-            .set_read_timeout(Some(Duration::from_secs_f64(
-                link.receive_timeout.max(1e-3),
-            )))
+            .set_nonblocking(true)
             .map_err(|e| BackendError::Model(e.to_string()))?;
         Ok(FriBackend {
             socket,
@@ -85,9 +132,10 @@ impl FriBackend {
             command: initial.q,
             state: initial,
             started: false,
-            arrived: None,
+            arrived: Instant::now(),
             reply_latency: None,
-            sent: None,
+            timed_out: false,
+            rejected: None,
         })
     }
 
@@ -106,8 +154,13 @@ impl FriBackend {
         self.session.lost()
     }
 
+    /// Streams of monitoring messages so far (a restarted robot application starts another).
+    pub fn streams(&self) -> u64 {
+        self.session.streams()
+    }
+
     /// Answers the last monitoring message: the command while commanding is allowed, the
-    /// session's hold reply (IPO echo or header) otherwise.
+    /// session's hold reply (IPO echo, the last joints sent, or the header) otherwise.
     fn answer(&mut self) {
         let (Some(obs), Some(peer), Some(framing)) = (self.last, self.peer, self.framing) else {
             return;
@@ -118,58 +171,93 @@ impl FriBackend {
         }
         if let Ok(n) = encode_command(&self.command_msg, framing, &mut self.tx) {
             if self.socket.send_to(&self.tx[..n], peer).is_ok() {
-                self.reply_latency = self.arrived.map(|t| t.elapsed().as_secs_f64());
-                if obs.state == FriSessionState::CommandingActive {
-                    self.sent = self
-                        .command_msg
-                        .command_data
-                        .as_ref()
-                        .and_then(|d| joints(&d.joint_position))
-                        .map(selfmotion_kinematics::joint_vector);
+                self.reply_latency = Some(self.arrived.elapsed().as_secs_f64());
+            }
+        }
+    }
+
+    /// Decodes a datagram from an accepted sender: its framing, or why it is unusable.
+    fn decode(&mut self, n: usize) -> Result<Framing, FriFault> {
+        let datagram = &self.rx[..n];
+        let Some(framing) = self.framing.or_else(|| detect_framing(datagram)) else {
+            return Err(FriFault::Corrupt(Corruption::Undecodable));
+        };
+        match decode_monitoring(datagram, framing, &mut self.monitor) {
+            Ok(()) => Ok(framing),
+            Err(e) => {
+                // Say so when the datagram is a good message in the other framing.
+                let other = detect_framing(datagram).filter(|f| *f != framing);
+                match other {
+                    Some(received)
+                        if decode_monitoring(datagram, received, &mut self.monitor).is_ok() =>
+                    {
+                        Err(FriFault::Framing {
+                            received,
+                            configured: framing,
+                        })
+                    }
+                    _ => Err(corruption(&e)),
                 }
             }
         }
     }
 
-    /// Waits for the next valid monitoring message and reads it.
-    fn receive(&mut self) -> Result<Observation, BackendError> {
+    /// The fault of a robot not heard within the receive timeout: what arrived lately, if
+    /// anything did.
+    fn silence(&self, now: Instant) -> FriFault {
+        let timeout = Duration::from_secs_f64(self.link.receive_timeout);
+        match self.rejected {
+            Some((fault, at)) if now.duration_since(at) <= timeout => fault,
+            _ => FriFault::Silent {
+                ms: (self.link.receive_timeout * 1e3).round() as u32,
+            },
+        }
+    }
+
+    /// Waits for the next valid monitoring message and reads it: until the receive timeout
+    /// after the last valid one, or — once that has passed — for one loop period.
+    fn receive(&mut self) -> Result<Observation, FriFault> {
+        let now = Instant::now();
+        let deadline = if self.timed_out {
+            now + Duration::from_secs_f64(self.link.silent_period)
+        } else {
+            self.arrived + Duration::from_secs_f64(self.link.receive_timeout)
+        };
         loop {
             let (n, from) = match self.socket.recv_from(&mut self.rx) {
                 Ok(r) => r,
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) =>
-                {
-                    return Err(BackendError::StateTimeout {
-                        elapsed: self.link.receive_timeout,
-                    });
-                }
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                Err(_) => return Err(BackendError::NotConnected),
+                // Nothing (yet), or a socket error (consumed by the call): wait for more.
+                Err(_) => {
+                    let now = Instant::now();
+                    if now >= deadline {
+                        if !self.timed_out {
+                            self.timed_out = true;
+                            self.session.end_stream();
+                        }
+                        return Err(self.silence(now));
+                    }
+                    wait_readable(&self.socket, deadline - now);
+                    continue;
+                }
             };
-            if self.link.robot.is_some_and(|ip| ip != from.ip()) {
-                continue;
-            }
-            let datagram = &self.rx[..n];
-            let framing = match self.framing.or_else(|| detect_framing(datagram)) {
-                Some(f) => f,
-                None => continue,
+            let verdict = match self.link.robot {
+                Some(ip) if ip != from.ip() => Err(FriFault::ForeignSender(from.ip())),
+                _ => self
+                    .decode(n)
+                    .and_then(|framing| self.session.observe(&self.monitor).map(|o| (o, framing))),
             };
-            if decode_monitoring(datagram, framing, &mut self.monitor).is_err() {
-                // A corrupt or foreign datagram is dropped without an answer.
-                continue;
-            }
-            match self.session.observe(&self.monitor) {
-                Ok(obs) => {
+            match verdict {
+                Ok((obs, framing)) => {
                     self.framing = Some(framing);
                     self.peer = Some(from);
-                    self.arrived = Some(std::time::Instant::now());
+                    self.arrived = Instant::now();
+                    self.timed_out = false;
+                    self.rejected = None;
                     return Ok(obs);
                 }
-                Err(FriFault::Stale) => continue,
-                Err(fault) => return Err(BackendError::Fri(fault)),
+                // Dropped without an answer; remembered to name the fault if nothing better comes.
+                Err(fault) => self.rejected = Some((fault, Instant::now())),
             }
         }
     }
@@ -194,29 +282,42 @@ impl Backend for FriBackend {
         self.answer();
         let obs = match self.receive() {
             Ok(obs) => obs,
-            Err(e) => {
+            Err(fault) => {
                 // Nothing to answer until the robot speaks again.
                 self.last = None;
-                return Err(e);
+                return Err(BackendError::Fri(fault));
             }
         };
-        let dt = obs.sample_time.unwrap_or(0.001);
-        for i in 0..FRI_JOINTS {
-            self.state.qd[i] = if self.started {
-                (obs.q[i] - self.state.q[i]) / dt
-            } else {
-                0.0
-            };
+        self.last = Some(obs);
+        if obs.new_stream {
+            self.started = false;
         }
-        self.state.q = obs.q;
+        let dt = obs.sample_time.unwrap_or(0.001);
+        if let Some(q) = obs.q {
+            for i in 0..FRI_JOINTS {
+                self.state.qd[i] = if self.started {
+                    (q[i] - self.state.q[i]) / dt
+                } else {
+                    0.0
+                };
+            }
+            self.state.q = q;
+            self.started = true;
+        }
         self.state.torque = obs.torque;
         self.state.external_torque = obs.external_torque;
-        if obs.state != FriSessionState::CommandingActive {
-            self.sent = None;
-        }
-        // What the controller holds: the last command sent while commanding, else its
+        // What the controller holds: the last joints sent while commanding, else its
         // interpolator's setpoint (2.x, commanding states) or the commanded joints (1.x).
-        self.state.setpoint = self.sent.or(obs.ipo).or(obs.commanded);
+        let commanding = matches!(
+            obs.state,
+            FriSessionState::CommandingWait | FriSessionState::CommandingActive
+        );
+        self.state.setpoint = self
+            .session
+            .last_sent()
+            .filter(|_| commanding)
+            .or(obs.ipo)
+            .or(obs.commanded);
         self.state.report = Some(crate::core::RobotReport {
             session: obs.state as u8,
             quality: obs.quality as u8,
@@ -227,8 +328,6 @@ impl Backend for FriBackend {
         });
         self.state.compliant = obs.compliant;
         self.state.t += dt;
-        self.started = true;
-        self.last = Some(obs);
         obs.commandable().map_err(BackendError::Fri)?;
         Ok(self.state)
     }

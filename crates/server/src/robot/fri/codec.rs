@@ -17,8 +17,10 @@ use super::proto::{FriCommandMessage, FriMonitoringMessage, JointValues};
 pub const MONITORING_ID: u32 = 0x245142;
 /// Message identifier of a command message (client → controller).
 pub const COMMAND_ID: u32 = 0x34001;
-/// Largest payload, bytes (the SDK's 1500-byte buffers less the 2.7 length and CRC).
+/// Largest 2.7 payload, bytes (the SDK's 1500-byte buffers less the 2.7 length and CRC).
 pub const MAX_PAYLOAD: usize = 1492;
+/// Largest bare (1.x, 2.5) datagram, bytes: the SDK's decoder takes its whole 1500-byte buffer.
+pub const MAX_BARE: usize = 1500;
 /// Bytes 2.7's framing adds around the payload.
 const FRAME_OVERHEAD: usize = 8;
 
@@ -39,8 +41,8 @@ pub enum CodecError {
     /// A framed datagram shorter than its 8 framing bytes.
     #[error("datagram of {0} bytes is shorter than the 8-byte framing")]
     TooShort(usize),
-    /// The payload is longer than [`MAX_PAYLOAD`].
-    #[error("payload of {0} bytes is longer than {MAX_PAYLOAD}")]
+    /// The payload is longer than [`MAX_PAYLOAD`] (2.7) or [`MAX_BARE`] (1.x, 2.5).
+    #[error("payload of {0} bytes is longer than the framing allows")]
     TooLong(usize),
     /// The length prefix does not match the datagram.
     #[error("length prefix says {prefix} bytes, the datagram carries {carried}")]
@@ -97,7 +99,7 @@ pub fn detect_framing(datagram: &[u8]) -> Option<Framing> {
 fn payload(datagram: &[u8], framing: Framing) -> Result<&[u8], CodecError> {
     match framing {
         Framing::Bare => {
-            if datagram.len() > MAX_PAYLOAD {
+            if datagram.len() > MAX_BARE {
                 return Err(CodecError::TooLong(datagram.len()));
             }
             Ok(datagram)
@@ -130,7 +132,11 @@ fn payload(datagram: &[u8], framing: Framing) -> Result<&[u8], CodecError> {
 /// Writes `message` into `out` with `framing`; returns the datagram's length.
 fn encode<M: Message>(message: &M, framing: Framing, out: &mut [u8]) -> Result<usize, CodecError> {
     let n = message.encoded_len();
-    if n > MAX_PAYLOAD {
+    let limit = match framing {
+        Framing::Bare => MAX_BARE,
+        Framing::Framed => MAX_PAYLOAD,
+    };
+    if n > limit {
         return Err(CodecError::TooLong(n));
     }
     let (start, total) = match framing {
