@@ -231,11 +231,14 @@ impl FriBackend {
                 Err(_) => {
                     let now = Instant::now();
                     if now >= deadline {
-                        if !self.timed_out {
-                            self.timed_out = true;
+                        self.timed_out = true;
+                        let fault = self.silence(now);
+                        // A silence ends the stream (a restarted robot app may count from
+                        // anywhere); a robot repeating old counters is still the same stream.
+                        if fault != FriFault::Stale {
                             self.session.end_stream();
                         }
-                        return Err(self.silence(now));
+                        return Err(fault);
                     }
                     wait_readable(&self.socket, deadline - now);
                     continue;

@@ -171,7 +171,10 @@ impl std::fmt::Display for FriFault {
                 )
             }
             FriFault::ForeignSender(ip) => {
-                write!(f, "datagrams only from {ip}, not the robot address")
+                write!(
+                    f,
+                    "sender {ip} not the robot address (`[fri] robot_address`)"
+                )
             }
             FriFault::Framing {
                 received,
