@@ -401,21 +401,47 @@ fn an_e_stop_mid_motion_holds_and_commanding_resumes_with_a_fresh_clutch() {
 
 #[test]
 fn a_controller_restart_is_survived_with_a_re_sync() {
+    let started = Instant::now();
     let mut pair = Pair::start("restart", &[]);
     let mut client = pair.client();
-    clutch_until_moving(&mut client, Duration::from_secs(60));
+    // The first session moves the arm and runs for 10 s at least (its counter past 10 000).
+    let first = teleoperate(&mut client, 0.02);
+    assert!(
+        (first.moved - 0.02).abs() < 0.002,
+        "moved {} m",
+        first.moved
+    );
+    while started.elapsed() < Duration::from_secs(11) {
+        send(&mut client, [0.3, -0.2, 1.0], 0.0);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // The restarted controller counts from 0 again.
     pair.restart_sim(&[]);
     // The restart is a backend fault: wait for the server to say so (generous: a loaded machine
     // may be slow to notice the silence).
     let mut saw_fault = false;
     let until = Instant::now() + Duration::from_secs(30);
     while !saw_fault && Instant::now() < until {
-        saw_fault = send(&mut client, [0.3, -0.2, 1.0], 1.0).0 == StatusCode::BackendFault;
+        saw_fault = send(&mut client, [0.3, -0.2, 1.0], 0.0).0 == StatusCode::BackendFault;
         std::thread::sleep(Duration::from_millis(1));
     }
     assert!(saw_fault, "the restart is a backend fault");
-    clutch_until_moving(&mut client, Duration::from_secs(60));
-    pair.stop();
+    let second = teleoperate(&mut client, -0.02);
+    assert!(
+        (second.moved - 0.02).abs() < 0.002,
+        "moved {} m",
+        second.moved
+    );
+    let summary = pair.stop();
+    // Answered from its first messages, not from where the first session's counter had got to.
+    let first_answered: u32 = summary
+        .split("first answered #")
+        .nth(1)
+        .and_then(|rest| rest.split(',').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!(first_answered < 1000, "{summary}");
+    assert!(summary.contains("0 commands rejected"), "{summary}");
 }
 
 #[test]
