@@ -4,7 +4,10 @@ server that a ``Session`` and a live ``Client`` of the installed package use; ``
 selfmotion`` is the same command line; the console page comes with the package.
 
 Slow (the sdist compiles the crates from the archive, sharing the workspace's ``target/`` so
-dependencies are not rebuilt); it is part of the test command all the same."""
+dependencies are not rebuilt); it is part of the test command all the same. Both are built in the
+Cargo profile of the test command's extension (``SELFMOTION_PROFILE``, ``dev`` there), so they
+share what ``cargo test`` compiled; a release differs only by ``[profile.release]``'s
+optimisation (docs/development.md)."""
 
 from __future__ import annotations
 
@@ -60,6 +63,10 @@ def run(cmd: list[str], **kw: object) -> subprocess.CompletedProcess[str]:
     return out
 
 
+# The Cargo profile the wheels are built with (see the module's docstring).
+PROFILE = os.environ.get("SELFMOTION_PROFILE", "release")
+
+
 def fresh_venv(where: Path) -> Path:
     venv.EnvBuilder(with_pip=True, clear=True).create(where)
     return where / "bin"
@@ -73,7 +80,7 @@ def artifacts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Pa
     tools = fresh_venv(tmp_path_factory.mktemp("tools"))
     run([str(tools / "pip"), "install", "--quiet", "--disable-pip-version-check", "maturin>=1.16,<2"])
     run([str(tools / "maturin"), "sdist", "--out", str(out)], cwd=ROOT)
-    run([str(tools / "maturin"), "build", "--release", "--out", str(out)], cwd=ROOT)
+    run([str(tools / "maturin"), "build", "--profile", PROFILE, "--out", str(out)], cwd=ROOT)
     (sdist,) = out.glob("selfmotion-*.tar.gz")
     (wheel,) = out.glob("selfmotion-*.whl")
     yield {"sdist": sdist, "wheel": wheel}
@@ -105,6 +112,7 @@ def test_installed_package_serves_and_a_session_and_a_live_client_drive_it(
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "SELFMOTION_WEB", "VIRTUAL_ENV")}
     # The sdist compiles here; the workspace's target/ keeps the dependencies built once.
     env["CARGO_TARGET_DIR"] = str(ROOT / "target")
+    env["MATURIN_PEP517_ARGS"] = f"--profile {PROFILE}"
     run([str(bin_dir / "pip"), "install", "--quiet", "--disable-pip-version-check", str(artifacts[kind])],
         env=env, cwd=tmp_path)
     work = tmp_path / "elsewhere"
