@@ -399,7 +399,11 @@ def test_desktop_gamepad_moves_the_hand(tmp_path: Path, browser: Browser) -> Non
         page.evaluate("() => { window.__pad.axes[3] = 0; window.__pad.buttons[7] = { pressed: false, touched: false, value: 0 }; }")
         wait_for(lambda: client.state().mode == "hold")
         moved = flange(client) - p0
-        assert moved[2] > 0.05 and abs(moved[0]) < 5e-3 and abs(moved[1]) < 5e-3
+        # Up, not sideways. A starved page sends the stick's hand in bunches, the arm lags the
+        # hand further and goes on up after the stick is let go (13 cm seen beside two CPU hogs);
+        # the per-joint jerk limits then bend the line a little in proportion (7.5 mm of 13.4 cm
+        # seen): the bound is relative to the rise.
+        assert moved[2] > 0.05 and float(np.hypot(moved[0], moved[1])) < 0.1 * moved[2], moved
         page.close()
 
 
