@@ -31,11 +31,34 @@ impl PyClient {
     }
 }
 
+/// A value taken into [`Python::detach`] and back on the thread that holds it. `detach` runs its
+/// closure on the calling thread, so the client's iceoryx2 ports (not `Send`) never cross threads;
+/// the class is `unsendable`, so pyo3 refuses any other thread's access to it, and the `&mut`
+/// borrow held meanwhile refuses a second call from this one. Waiting with the GIL released lets
+/// the process's other Python threads run: a thread watching states must not starve the one that
+/// drives the hand.
+struct SameThread<T>(T);
+
+impl<T> SameThread<T> {
+    /// The value (a method, so a closure captures the wrapper, not its field).
+    fn get(self) -> T {
+        self.0
+    }
+}
+
+// SAFETY: see the type's documentation — the value is used only on the thread that created it.
+unsafe impl<T> Send for SameThread<T> {}
+
 #[pymethods]
 impl PyClient {
     #[new]
     #[pyo3(signature = (timeout=1.0, config=None, *, config_toml=None))]
-    fn new(timeout: f64, config: Option<PathBuf>, config_toml: Option<&str>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        timeout: f64,
+        config: Option<PathBuf>,
+        config_toml: Option<&str>,
+    ) -> PyResult<Self> {
         if !(timeout.is_finite() && timeout > 0.0 && timeout <= 3600.0) {
             return Err(value_error(
                 "timeout",
@@ -44,8 +67,15 @@ impl PyClient {
         }
         let cfg = load_config(config, config_toml)?;
         let chain = cfg.chain().map_err(errors::config)?;
-        let inner = Client::connect(&cfg.services, Duration::from_secs_f64(timeout), chain)
-            .map_err(errors::client)?;
+        let services = cfg.services.clone();
+        let connected = py.detach(move || {
+            SameThread(Client::connect(
+                &services,
+                Duration::from_secs_f64(timeout),
+                chain,
+            ))
+        });
+        let inner = connected.get().map_err(errors::client)?;
         Ok(PyClient { inner: Some(inner) })
     }
 
@@ -74,14 +104,22 @@ impl PyClient {
     }
 
     /// The newest state (waits up to the timeout for one newer than the last returned).
-    fn state(&mut self) -> PyResult<PyState> {
-        let inner = self.client()?.state().map_err(errors::client)?;
+    fn state(&mut self, py: Python<'_>) -> PyResult<PyState> {
+        let client = SameThread(self.client()?);
+        let inner = py
+            .detach(move || SameThread(client.get().state()))
+            .get()
+            .map_err(errors::client)?;
         Ok(PyState { inner })
     }
 
     /// The newest feedback (waits up to the timeout for a new one).
-    fn feedback(&mut self) -> PyResult<PyFeedback> {
-        let inner = self.client()?.feedback().map_err(errors::client)?;
+    fn feedback(&mut self, py: Python<'_>) -> PyResult<PyFeedback> {
+        let client = SameThread(self.client()?);
+        let inner = py
+            .detach(move || SameThread(client.get().feedback()))
+            .get()
+            .map_err(errors::client)?;
         Ok(PyFeedback { inner })
     }
 
