@@ -39,6 +39,9 @@ impl PyClient {
 /// drives the hand.
 struct SameThread<T>(T);
 
+// SAFETY: see the type's documentation — the value is used only on the thread that created it.
+unsafe impl<T> Send for SameThread<T> {}
+
 impl<T> SameThread<T> {
     /// The value (a method, so a closure captures the wrapper, not its field).
     fn get(self) -> T {
@@ -46,8 +49,11 @@ impl<T> SameThread<T> {
     }
 }
 
-// SAFETY: see the type's documentation — the value is used only on the thread that created it.
-unsafe impl<T> Send for SameThread<T> {}
+/// Runs `f` with the GIL released, on this thread (see [`SameThread`]).
+fn detached<T>(py: Python<'_>, f: impl FnOnce() -> T) -> T {
+    let f = SameThread(f);
+    py.detach(move || SameThread(f.get()())).get()
+}
 
 #[pymethods]
 impl PyClient {
@@ -67,15 +73,10 @@ impl PyClient {
         }
         let cfg = load_config(config, config_toml)?;
         let chain = cfg.chain().map_err(errors::config)?;
-        let services = cfg.services.clone();
-        let connected = py.detach(move || {
-            SameThread(Client::connect(
-                &services,
-                Duration::from_secs_f64(timeout),
-                chain,
-            ))
-        });
-        let inner = connected.get().map_err(errors::client)?;
+        let inner = detached(py, || {
+            Client::connect(&cfg.services, Duration::from_secs_f64(timeout), chain)
+        })
+        .map_err(errors::client)?;
         Ok(PyClient { inner: Some(inner) })
     }
 
@@ -105,21 +106,15 @@ impl PyClient {
 
     /// The newest state (waits up to the timeout for one newer than the last returned).
     fn state(&mut self, py: Python<'_>) -> PyResult<PyState> {
-        let client = SameThread(self.client()?);
-        let inner = py
-            .detach(move || SameThread(client.get().state()))
-            .get()
-            .map_err(errors::client)?;
+        let client = self.client()?;
+        let inner = detached(py, || client.state()).map_err(errors::client)?;
         Ok(PyState { inner })
     }
 
     /// The newest feedback (waits up to the timeout for a new one).
     fn feedback(&mut self, py: Python<'_>) -> PyResult<PyFeedback> {
-        let client = SameThread(self.client()?);
-        let inner = py
-            .detach(move || SameThread(client.get().feedback()))
-            .get()
-            .map_err(errors::client)?;
+        let client = self.client()?;
+        let inner = detached(py, || client.feedback()).map_err(errors::client)?;
         Ok(PyFeedback { inner })
     }
 

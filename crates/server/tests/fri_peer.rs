@@ -311,49 +311,65 @@ fn hold_with(client: &mut Client, fault: u32, cycles: u64) -> Hold {
     panic!("no {cycles} cycles holding with fault {fault} within 120 s (saw {faults:?})");
 }
 
-#[test]
-fn a_cabinet_in_the_other_framing_holds_with_a_fault_naming_both_versions() {
-    let serve = Serve::start("framing", "1");
+/// Sprays `datagram(i)` every millisecond from a cabinet on `ip` at a server configured with
+/// `version`: none is answered, the loop holds for 500 cycles with `fault` (or a silence between
+/// two datagrams of a stalled sender), and the server's `backend_fault:` line contains `text`.
+fn unusable_datagrams_hold(
+    tag: &str,
+    version: &str,
+    ip: [u8; 4],
+    fault: u32,
+    text: &str,
+    datagram: impl FnMut(u32) -> Vec<u8> + Send + 'static,
+) {
+    let serve = Serve::start(tag, version);
     let mut client = serve.client();
     let stop = Arc::new(AtomicBool::new(false));
     let spraying = spray(
-        [127, 0, 0, 1],
+        ip,
         serve.address(),
         Duration::from_millis(1),
         Arc::clone(&stop),
+        datagram,
+    );
+    let hold = hold_with(&mut client, fault, 500);
+    stop.store(true, Ordering::Relaxed);
+    let (sent, answered) = spraying.join().unwrap();
+    assert!(
+        hold.faults.iter().all(|f| [fault, SILENT].contains(f)),
+        "{:?}",
+        hold.faults
+    );
+    assert!(answered.is_empty(), "{sent} sent, none may be answered");
+    let printed = serve.printed(text);
+    assert!(printed.contains(text), "{printed}");
+}
+
+#[test]
+fn a_cabinet_in_the_other_framing_holds_with_a_fault_naming_both_versions() {
+    unusable_datagrams_hold(
+        "framing",
+        "1",
+        [127, 0, 0, 1],
+        FRAMING,
+        "framing 2.7 received, 1.x configured",
         |i| {
             encoded(
                 &monitoring(i, FriSessionState::MonitoringReady, &Q),
                 Framing::Framed,
             )
         },
-    );
-    let hold = hold_with(&mut client, FRAMING, 500);
-    stop.store(true, Ordering::Relaxed);
-    let (sent, answered) = spraying.join().unwrap();
-    assert!(
-        hold.faults.iter().all(|f| [FRAMING, SILENT].contains(f)),
-        "{:?}",
-        hold.faults
-    );
-    assert!(answered.is_empty(), "{sent} sent, none may be answered");
-    let text = serve.printed("framing 2.7 received, 1.x configured");
-    assert!(
-        text.contains("framing 2.7 received, 1.x configured"),
-        "{text}"
     );
 }
 
 #[test]
 fn a_sender_other_than_the_robot_holds_with_a_fault_naming_it() {
-    let serve = Serve::start("foreign", "auto");
-    let mut client = serve.client();
-    let stop = Arc::new(AtomicBool::new(false));
-    let spraying = spray(
+    unusable_datagrams_hold(
+        "foreign",
+        "auto",
         [127, 0, 0, 2],
-        serve.address(),
-        Duration::from_millis(1),
-        Arc::clone(&stop),
+        FOREIGN_SENDER,
+        "sender 127.0.0.2 not the robot address",
         |i| {
             encoded(
                 &monitoring(i, FriSessionState::MonitoringReady, &Q),
@@ -361,34 +377,16 @@ fn a_sender_other_than_the_robot_holds_with_a_fault_naming_it() {
             )
         },
     );
-    let hold = hold_with(&mut client, FOREIGN_SENDER, 500);
-    stop.store(true, Ordering::Relaxed);
-    let (_, answered) = spraying.join().unwrap();
-    assert!(
-        hold.faults
-            .iter()
-            .all(|f| [FOREIGN_SENDER, SILENT].contains(f)),
-        "{:?}",
-        hold.faults
-    );
-    assert!(answered.is_empty(), "another host is never answered");
-    let text = serve.printed("sender 127.0.0.2 not the robot address");
-    assert!(
-        text.contains("sender 127.0.0.2 not the robot address"),
-        "{text}"
-    );
 }
 
 #[test]
 fn datagrams_with_a_bad_crc_hold_with_a_corrupt_fault() {
-    let serve = Serve::start("crc", "2.7");
-    let mut client = serve.client();
-    let stop = Arc::new(AtomicBool::new(false));
-    let spraying = spray(
+    unusable_datagrams_hold(
+        "crc",
+        "2.7",
         [127, 0, 0, 1],
-        serve.address(),
-        Duration::from_millis(1),
-        Arc::clone(&stop),
+        CORRUPT,
+        "unusable datagrams only: CRC-32 mismatch",
         |i| {
             let mut d = encoded(
                 &monitoring(i, FriSessionState::MonitoringReady, &Q),
@@ -399,51 +397,21 @@ fn datagrams_with_a_bad_crc_hold_with_a_corrupt_fault() {
             d
         },
     );
-    let hold = hold_with(&mut client, CORRUPT, 500);
-    stop.store(true, Ordering::Relaxed);
-    let (_, answered) = spraying.join().unwrap();
-    assert!(
-        hold.faults.iter().all(|f| [CORRUPT, SILENT].contains(f)),
-        "{:?}",
-        hold.faults
-    );
-    assert!(answered.is_empty());
-    let text = serve.printed("CRC-32 mismatch");
-    assert!(
-        text.contains("unusable datagrams only: CRC-32 mismatch"),
-        "{text}"
-    );
 }
 
 #[test]
 fn messages_with_another_identifier_hold_with_a_fault_naming_it() {
-    let serve = Serve::start("ident", "auto");
-    let mut client = serve.client();
-    let stop = Arc::new(AtomicBool::new(false));
-    let spraying = spray(
+    unusable_datagrams_hold(
+        "ident",
+        "auto",
         [127, 0, 0, 1],
-        serve.address(),
-        Duration::from_millis(1),
-        Arc::clone(&stop),
+        IDENTIFIER,
+        "message identifier 0x1234 received",
         |i| {
             let mut m = monitoring(i, FriSessionState::MonitoringReady, &Q);
             m.header.message_identifier = 0x1234;
             encoded(&m, Framing::Bare)
         },
-    );
-    let hold = hold_with(&mut client, IDENTIFIER, 500);
-    stop.store(true, Ordering::Relaxed);
-    let (_, answered) = spraying.join().unwrap();
-    assert!(
-        hold.faults.iter().all(|f| [IDENTIFIER, SILENT].contains(f)),
-        "{:?}",
-        hold.faults
-    );
-    assert!(answered.is_empty());
-    let text = serve.printed("message identifier 0x1234 received");
-    assert!(
-        text.contains("message identifier 0x1234 received"),
-        "{text}"
     );
 }
 
